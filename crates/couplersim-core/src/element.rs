@@ -1,0 +1,799 @@
+//! Element models. Every element maps its deflection history to a force and follows the
+//! trial/commit contract: [`Element::trial`] computes a trial state from the last *committed*
+//! state and never changes it; the solver stores the trial as the new committed state only when
+//! it accepts a step. Repeating a trial therefore always gives the same answer.
+//!
+//! Sign convention: deflection positive in compression (buff), force positive when compressive.
+//!
+//! Two families:
+//! * *static* elements (springs, rubber buffer, tube, bolt, body, crush, gap): force is a
+//!   non-decreasing function of deflection for a given committed history. They provide the
+//!   forward law (`trial`) and its generalised inverse (`deflection_at`), which the series
+//!   equilibrium solve uses.
+//! * *rate* elements (dampers, hydraulic buffer): force depends on the deflection rate; inside a
+//!   series chain their deflection is an ODE state and `velocity_for_force` gives its rate.
+use crate::error::{Result, SimError};
+use crate::table::{ForceMap, Table, VelocityExtrapolation};
+use serde::{Deserialize, Serialize};
+
+/// A stand-in for "unbounded" deflection of the generalised inverse (a plateau that flows or a
+/// gap that opens without limit). Large against any stroke, small enough for clean arithmetic.
+pub const BIG: f64 = 1.0e3;
+
+/// Energy category for the paper's tables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Category {
+    #[default]
+    Coupler,
+    CarBody,
+}
+
+/// Sticky flags kept in the committed state.
+pub mod flag {
+    pub const TRIGGERED: u8 = 1; // tube has started to deform
+    pub const BROKEN: u8 = 2; // shear bolt has fractured
+    pub const LIMIT: u8 = 4; // stroke used up (tube solid) — a design-limit exceedance
+    pub const SOLID: u8 = 8; // reached solid contact at least once (rubber, hydraulic)
+}
+
+/// Regimes ("branches") of the piecewise laws. A change between the committed and the trial
+/// regime is an event: the solver shortens the step to land on it.
+pub mod branch {
+    pub const ELASTIC: u8 = 0;
+    pub const LOADING: u8 = 1;
+    pub const NEUTRAL: u8 = 2;
+    pub const UNLOADING: u8 = 3;
+    pub const SOLID: u8 = 4;
+    pub const TENSION: u8 = 5;
+    pub const PLASTIC: u8 = 6;
+    pub const OPEN: u8 = 7;
+    pub const CLOSED: u8 = 8;
+    pub const AT_REST: u8 = 9;
+    pub const STROKING: u8 = 10;
+    pub const RETURNING: u8 = 11;
+    pub const FREE: u8 = 12;
+
+    pub fn name(b: u8) -> &'static str {
+        match b {
+            ELASTIC => "elastic",
+            LOADING => "loading",
+            NEUTRAL => "neutral",
+            UNLOADING => "unloading",
+            SOLID => "solid",
+            TENSION => "tension",
+            PLASTIC => "plastic",
+            OPEN => "open",
+            CLOSED => "closed",
+            AT_REST => "at_rest",
+            STROKING => "stroking",
+            RETURNING => "returning",
+            FREE => "free",
+            _ => "unknown",
+        }
+    }
+}
+
+/// The state of one element. One plain `Copy` struct for every kind keeps trial/commit cheap.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LeafState {
+    /// deflection, m (for a rate element inside a series chain: its ODE state)
+    pub d: f64,
+    /// force, N
+    pub f: f64,
+    /// deflection rate, m/s
+    pub rate: f64,
+    /// rubber: anchor of the neutral line (deflection, force of the last reversal)
+    pub a_d: f64,
+    pub a_f: f64,
+    /// plastic deflection (tube, crush, body) or the deflection at fracture (bolt), m
+    pub p: f64,
+    /// largest deflection reached, m
+    pub max_d: f64,
+    /// direction of the last motion: +1 compression, -1 extension, 0 none yet
+    pub dir: i8,
+    pub branch: u8,
+    pub flags: u8,
+    /// work done on the element since t = 0, J (for rate elements: copied from the quadrature)
+    pub work: f64,
+}
+
+#[inline]
+fn sgn(x: f64) -> i8 {
+    if x > 0.0 {
+        1
+    } else if x < 0.0 {
+        -1
+    } else {
+        0
+    }
+}
+
+/// Element description as built by users (and serialised to/from the scenario layer).
+/// Units: SI (N, m, s, N/m, N·s/m).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ElementKind {
+    /// F = k·δ in compression and tension.
+    LinearSpring { k: f64 },
+    /// Contact: F = 0 while δ < gap, k·(δ − gap) once closed. Carries no tension.
+    Gap { gap: f64, k: f64 },
+    /// Rigid-plastic constant-force crush (regularised by a stiff elastic k): flows at `force`,
+    /// never recovers, carries no tension.
+    Crush { force: f64, k: f64 },
+    /// Linear damper F = c·v.
+    LinearDamper { c: f64 },
+    /// Quadratic (orifice) damper F = c·v·|v|.
+    QuadraticDamper { c: f64 },
+    /// Rubber buffer, paper eq. (2). `loading`/`unloading`: force (N) over deflection (m) from 0
+    /// to the stroke; `k_eq`: slope of the neutral line between them; beyond the stroke the
+    /// buffer is solid with `k_solid`; in tension (δ < 0) it is a spring `k_tension`.
+    RubberBuffer {
+        deflection: Vec<f64>,
+        loading: Vec<f64>,
+        unloading: Vec<f64>,
+        k_eq: f64,
+        k_solid: f64,
+        k_tension: f64,
+    },
+    /// Hydraulic buffer, paper eq. (3): force map over stroke (m) and stroke velocity (m/s);
+    /// the zero-velocity row is the static (preload + gas spring) force, so nothing strokes
+    /// below the breakaway force F(0, 0). Returns with `return_damping` (N·s/m) below the static
+    /// force. Stops (solid) at the last stroke. Must sit in series with an elastic element.
+    HydraulicBuffer {
+        stroke: Vec<f64>,
+        velocity: Vec<f64>,
+        /// force[j][i] at velocity[j], stroke[i]
+        force: Vec<Vec<f64>>,
+        return_damping: f64,
+        #[serde(default = "default_extrapolation")]
+        extrapolation: Extrapolation,
+    },
+    /// Deformation tube: elastic `k` until `trigger_force` (the overshoot peak), then plastic at
+    /// the plateau force over the plastic stroke (`plateau_stroke` m → `plateau_force` N) up to
+    /// the last plateau stroke, where it goes solid (a design-limit exceedance). Irreversible;
+    /// unloads and carries tension elastically.
+    DeformationTube {
+        k: f64,
+        trigger_force: f64,
+        plateau_stroke: Vec<f64>,
+        plateau_force: Vec<f64>,
+    },
+    /// Shear bolts: elastic `k` up to `shear_force`, then broken: no force over `free_travel`
+    /// (m, null = unlimited), then an end stop of stiffness `k_end`.
+    ShearBolt { k: f64, shear_force: f64, free_travel: Option<f64>, k_end: f64 },
+    /// Car-body end structure: collapse curve force (N) over crush (m) starting at (0, 0);
+    /// the first segment's slope is the elastic stiffness used for unloading and tension.
+    CarBody { crush: Vec<f64>, force: Vec<f64> },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Extrapolation {
+    Clamp,
+    Linear,
+    Quadratic,
+}
+
+fn default_extrapolation() -> Extrapolation {
+    Extrapolation::Quadratic
+}
+
+/// An element checked and prepared for simulation.
+#[derive(Debug, Clone)]
+pub enum Element {
+    LinearSpring { k: f64 },
+    Gap { gap: f64, k: f64 },
+    Crush { force: f64, k: f64 },
+    LinearDamper { c: f64 },
+    QuadraticDamper { c: f64 },
+    Rubber(Rubber),
+    Hydraulic { map: ForceMap, c_ret: f64 },
+    Tube { k: f64, trigger: f64, plateau: Table, stroke: f64 },
+    Bolt { k: f64, fs: f64, travel: Option<f64>, k_end: f64 },
+    Body { curve: Table, k_el: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub struct Rubber {
+    pub load: Table,
+    pub unload: Table,
+    pub k_eq: f64,
+    pub stroke: f64,
+    pub k_solid: f64,
+    pub k_t: f64,
+}
+
+fn positive(path: &str, key: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(SimError::invalid(format!("{path}.{key}"), format!("must be a positive finite number, got {v}")))
+    }
+}
+
+impl ElementKind {
+    /// Short kind name used in results ("rubber_buffer", ...).
+    pub fn name(&self) -> &'static str {
+        match self {
+            ElementKind::LinearSpring { .. } => "linear_spring",
+            ElementKind::Gap { .. } => "gap",
+            ElementKind::Crush { .. } => "crush",
+            ElementKind::LinearDamper { .. } => "linear_damper",
+            ElementKind::QuadraticDamper { .. } => "quadratic_damper",
+            ElementKind::RubberBuffer { .. } => "rubber_buffer",
+            ElementKind::HydraulicBuffer { .. } => "hydraulic_buffer",
+            ElementKind::DeformationTube { .. } => "deformation_tube",
+            ElementKind::ShearBolt { .. } => "shear_bolt",
+            ElementKind::CarBody { .. } => "car_body",
+        }
+    }
+
+    /// Validate and prepare. `path` names the element in error messages.
+    pub fn compile(&self, path: &str) -> Result<Element> {
+        Ok(match self {
+            ElementKind::LinearSpring { k } => Element::LinearSpring { k: positive(path, "k", *k)? },
+            ElementKind::Gap { gap, k } => {
+                if !gap.is_finite() {
+                    return Err(SimError::invalid(format!("{path}.gap"), "must be finite"));
+                }
+                Element::Gap { gap: *gap, k: positive(path, "k", *k)? }
+            }
+            ElementKind::Crush { force, k } => Element::Crush { force: positive(path, "force", *force)?, k: positive(path, "k", *k)? },
+            ElementKind::LinearDamper { c } => Element::LinearDamper { c: positive(path, "c", *c)? },
+            ElementKind::QuadraticDamper { c } => Element::QuadraticDamper { c: positive(path, "c", *c)? },
+            ElementKind::RubberBuffer { deflection, loading, unloading, k_eq, k_solid, k_tension } => {
+                let load = Table::new(deflection.clone(), loading.clone(), &format!("{path}.loading"))?;
+                let unload = Table::new(deflection.clone(), unloading.clone(), &format!("{path}.unloading"))?;
+                if deflection[0] != 0.0 {
+                    return Err(SimError::invalid(format!("{path}.deflection"), format!("must start at 0, got {}", deflection[0])));
+                }
+                if !load.is_increasing() {
+                    return Err(SimError::invalid(format!("{path}.loading"), "the loading curve must increase strictly with deflection"));
+                }
+                if !unload.is_nondecreasing() {
+                    return Err(SimError::invalid(format!("{path}.unloading"), "the unloading curve must not decrease with deflection"));
+                }
+                for (i, (&l, &u)) in loading.iter().zip(unloading).enumerate() {
+                    if u > l {
+                        return Err(SimError::invalid(
+                            format!("{path}.unloading[{i}]"),
+                            format!("the unloading curve ({u} N) lies above the loading curve ({l} N) at deflection {} m", deflection[i]),
+                        ));
+                    }
+                    if u < 0.0 {
+                        return Err(SimError::invalid(format!("{path}.unloading[{i}]"), format!("must not be negative, got {u}")));
+                    }
+                }
+                Element::Rubber(Rubber {
+                    stroke: load.x_max(),
+                    load,
+                    unload,
+                    k_eq: positive(path, "k_eq", *k_eq)?,
+                    k_solid: positive(path, "k_solid", *k_solid)?,
+                    k_t: positive(path, "k_tension", *k_tension)?,
+                })
+            }
+            ElementKind::HydraulicBuffer { stroke, velocity, force, return_damping, extrapolation } => {
+                if stroke[0] != 0.0 {
+                    return Err(SimError::invalid(format!("{path}.stroke"), format!("must start at 0, got {}", stroke[0])));
+                }
+                let ex = match extrapolation {
+                    Extrapolation::Clamp => VelocityExtrapolation::Clamp,
+                    Extrapolation::Linear => VelocityExtrapolation::Linear,
+                    Extrapolation::Quadratic => VelocityExtrapolation::Quadratic,
+                };
+                let map = ForceMap::new(stroke.clone(), velocity.clone(), force.clone(), ex, path)?;
+                if map.static_force(0.0) < 0.0 {
+                    return Err(SimError::invalid(format!("{path}.force[0]"), "the static (breakaway) force must not be negative"));
+                }
+                Element::Hydraulic { map, c_ret: positive(path, "return_damping", *return_damping)? }
+            }
+            ElementKind::DeformationTube { k, trigger_force, plateau_stroke, plateau_force } => {
+                let plateau = Table::new(plateau_stroke.clone(), plateau_force.clone(), &format!("{path}.plateau"))?;
+                if plateau_stroke[0] != 0.0 {
+                    return Err(SimError::invalid(format!("{path}.plateau_stroke"), format!("must start at 0, got {}", plateau_stroke[0])));
+                }
+                if plateau_force.iter().any(|&f| f <= 0.0) {
+                    return Err(SimError::invalid(format!("{path}.plateau_force"), "plateau forces must be positive"));
+                }
+                let trigger = positive(path, "trigger_force", *trigger_force)?;
+                if trigger < plateau.eval(0.0) {
+                    return Err(SimError::invalid(
+                        format!("{path}.trigger_force"),
+                        format!("the trigger force ({trigger} N) must not be below the plateau's start ({} N)", plateau.eval(0.0)),
+                    ));
+                }
+                Element::Tube { k: positive(path, "k", *k)?, trigger, stroke: plateau.x_max(), plateau }
+            }
+            ElementKind::ShearBolt { k, shear_force, free_travel, k_end } => {
+                if let Some(t) = free_travel {
+                    if !(t.is_finite() && *t >= 0.0) {
+                        return Err(SimError::invalid(format!("{path}.free_travel"), format!("must be >= 0 or null, got {t}")));
+                    }
+                }
+                Element::Bolt { k: positive(path, "k", *k)?, fs: positive(path, "shear_force", *shear_force)?, travel: *free_travel, k_end: positive(path, "k_end", *k_end)? }
+            }
+            ElementKind::CarBody { crush, force } => {
+                let curve = Table::new(crush.clone(), force.clone(), &format!("{path}.collapse"))?;
+                if crush[0] != 0.0 || force[0] != 0.0 {
+                    return Err(SimError::invalid(format!("{path}.collapse"), "the collapse curve must start at (0 m, 0 N)"));
+                }
+                let xs = curve.xs();
+                let ys = curve.ys();
+                let k_el = (ys[1] - ys[0]) / (xs[1] - xs[0]);
+                if k_el <= 0.0 {
+                    return Err(SimError::invalid(format!("{path}.collapse"), "the first segment (elastic stiffness) must rise"));
+                }
+                for i in 1..xs.len() - 1 {
+                    let s = (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]);
+                    if s > k_el * (1.0 + 1e-12) {
+                        return Err(SimError::invalid(
+                            format!("{path}.collapse[{}]", i + 1),
+                            format!("segment slope {s:.4e} N/m exceeds the elastic stiffness {k_el:.4e} N/m of the first segment"),
+                        ));
+                    }
+                }
+                Element::Body { curve, k_el }
+            }
+        })
+    }
+}
+
+impl Element {
+    pub fn is_rate(&self) -> bool {
+        matches!(self, Element::LinearDamper { .. } | Element::QuadraticDamper { .. } | Element::Hydraulic { .. })
+    }
+
+    /// Stroke capacity (m) where one is defined: the design limit checked in the results.
+    pub fn capacity(&self) -> Option<f64> {
+        match self {
+            Element::Rubber(r) => Some(r.stroke),
+            Element::Hydraulic { map, .. } => Some(map.max_stroke()),
+            Element::Tube { stroke, .. } => Some(*stroke),
+            _ => None,
+        }
+    }
+
+    // ------------------------------------------------------------------ static elements
+
+    /// Trial state at deflection `d` (rate `rate`) from the committed state `c`.
+    pub fn trial(&self, c: &LeafState, d: f64, rate: f64) -> LeafState {
+        let mut s = *c;
+        s.d = d;
+        s.rate = rate;
+        s.max_d = c.max_d.max(d);
+        s.dir = 0; // only the rubber buffer keeps a direction (its neutral-line anchor)
+        match self {
+            Element::LinearSpring { k } => {
+                s.f = k * d;
+                s.work = c.work + 0.5 * k * (d * d - c.d * c.d);
+                s.branch = branch::ELASTIC;
+            }
+            Element::Gap { gap, k } => {
+                let e = |x: f64| 0.5 * k * (x - gap).max(0.0).powi(2);
+                s.f = k * (d - gap).max(0.0);
+                s.work = c.work + e(d) - e(c.d);
+                s.branch = if d > *gap { branch::CLOSED } else { branch::OPEN };
+            }
+            Element::Crush { force, k } => {
+                let ftr = k * (d - c.p);
+                if ftr > *force {
+                    s.p = d - force / k;
+                    s.f = *force;
+                    s.branch = branch::PLASTIC;
+                } else {
+                    s.f = ftr.max(0.0);
+                    s.branch = if ftr > 0.0 { branch::ELASTIC } else { branch::OPEN };
+                }
+                let el = |f: f64| 0.5 * f * f / k;
+                s.work = c.work + el(s.f) - el(c.f) + force * (s.p - c.p);
+            }
+            Element::Rubber(r) => r.trial(c, &mut s),
+            Element::Tube { k, trigger, plateau, stroke } => {
+                let triggered = c.flags & flag::TRIGGERED != 0;
+                let ftr = k * (d - c.p);
+                let yield_c = if triggered { plateau.eval(c.p) } else { *trigger };
+                let at_limit = c.flags & flag::LIMIT != 0;
+                let mut snap = 0.0;
+                if ftr <= yield_c || at_limit {
+                    s.f = ftr;
+                    s.branch = if at_limit { branch::SOLID } else { branch::ELASTIC };
+                } else {
+                    // return mapping: first p >= p_c with k (d - p) <= Y(p)
+                    let p = first_line_crossing(plateau, c.p, d, *k).unwrap_or(*stroke).min(*stroke);
+                    if !triggered {
+                        let y0 = plateau.eval(0.0);
+                        let p_jump = (trigger - y0) / k;
+                        snap = 0.5 * (trigger * trigger - y0 * y0) / k - plateau.integral(0.0, p_jump.min(p));
+                        s.flags |= flag::TRIGGERED;
+                    }
+                    s.p = p;
+                    s.f = k * (d - p);
+                    if p >= *stroke {
+                        s.flags |= flag::LIMIT;
+                        s.branch = branch::SOLID;
+                    } else {
+                        s.branch = branch::PLASTIC;
+                    }
+                }
+                s.work = c.work + 0.5 * (s.f * s.f - c.f * c.f) / k + plateau.integral(c.p, s.p) + snap;
+            }
+            Element::Bolt { k, fs, travel, k_end } => {
+                let broken_law = |p: f64, x: f64| -> f64 {
+                    match travel {
+                        Some(t) => k_end * (x - p - t).max(0.0),
+                        None => 0.0,
+                    }
+                };
+                let end_energy = |p: f64, x: f64| -> f64 {
+                    match travel {
+                        Some(t) => 0.5 * k_end * (x - p - t).max(0.0).powi(2),
+                        None => 0.0,
+                    }
+                };
+                if c.flags & flag::BROKEN != 0 {
+                    s.f = broken_law(c.p, d);
+                    s.work = c.work + end_energy(c.p, d) - end_energy(c.p, c.d);
+                    s.branch = if s.f > 0.0 { branch::CLOSED } else { branch::FREE };
+                } else if k * d > *fs {
+                    let p = fs / k;
+                    s.flags |= flag::BROKEN;
+                    s.p = p;
+                    s.f = broken_law(p, d);
+                    s.work = c.work + 0.5 * (fs * fs - k * c.d * c.d) + end_energy(p, d);
+                    s.branch = if s.f > 0.0 { branch::CLOSED } else { branch::FREE };
+                } else {
+                    s.f = k * d;
+                    s.work = c.work + 0.5 * k * (d * d - c.d * c.d);
+                    s.branch = branch::ELASTIC;
+                }
+            }
+            Element::Body { curve, k_el } => {
+                let dmax_c = c.max_d.max(0.0);
+                let fmax = curve.eval(dmax_c);
+                let p_c = dmax_c - fmax / k_el;
+                if d <= dmax_c {
+                    s.f = k_el * (d - p_c);
+                    s.p = p_c;
+                    s.work = c.work + 0.5 * k_el * ((d - p_c).powi(2) - (c.d - p_c).powi(2));
+                    s.branch = branch::ELASTIC;
+                } else {
+                    s.f = curve.eval(d);
+                    s.p = d - s.f / k_el;
+                    s.work = c.work + 0.5 * k_el * ((dmax_c - p_c).powi(2) - (c.d - p_c).powi(2)) + curve.integral(dmax_c, d);
+                    s.branch = if s.p > 1e-12 { branch::PLASTIC } else { branch::ELASTIC };
+                }
+            }
+            Element::LinearDamper { .. } | Element::QuadraticDamper { .. } | Element::Hydraulic { .. } => {
+                unreachable!("rate elements are evaluated with rate_force")
+            }
+        }
+        s
+    }
+
+    /// Generalised inverse of the trial law: the deflection at which the element carries force
+    /// `f`, from committed state `c`, and the compliance dδ/dF there (BIG on a plateau).
+    pub fn deflection_at(&self, c: &LeafState, f: f64) -> (f64, f64) {
+        let big_c = f64::INFINITY; // compliance on a plateau
+        match self {
+            Element::LinearSpring { k } => (f / k, 1.0 / k),
+            Element::Gap { gap, k } => {
+                if f > 0.0 {
+                    (gap + f / k, 1.0 / k)
+                } else if f == 0.0 {
+                    (*gap, big_c)
+                } else {
+                    (-BIG, big_c)
+                }
+            }
+            Element::Crush { force, k } => {
+                if f < 0.0 {
+                    (-BIG, big_c)
+                } else if f <= *force {
+                    (c.p + f / k, 1.0 / k)
+                } else {
+                    (BIG, big_c)
+                }
+            }
+            Element::Rubber(r) => r.deflection_at(c, f),
+            Element::Tube { k, trigger, plateau, stroke } => {
+                let triggered = c.flags & flag::TRIGGERED != 0;
+                let yield_c = if triggered { plateau.eval(c.p) } else { *trigger };
+                if f <= yield_c || c.flags & flag::LIMIT != 0 {
+                    return (c.p + f / k, 1.0 / k);
+                }
+                let from = if triggered { c.p } else { 0.0 };
+                match plateau.first_reach(from, f) {
+                    Some(p) if p < *stroke => {
+                        let sl = plateau.slope(p);
+                        (p + f / k, if sl > 0.0 && p > from { 1.0 / k + 1.0 / sl } else { big_c })
+                    }
+                    _ => (stroke + f / k, 1.0 / k),
+                }
+            }
+            Element::Bolt { k, fs, travel, k_end } => {
+                let broken = c.flags & flag::BROKEN != 0;
+                if !broken && f <= *fs {
+                    return (f / k, 1.0 / k);
+                }
+                let p = if broken { c.p } else { fs / k };
+                match travel {
+                    Some(t) if f > 0.0 => (p + t + f / k_end, 1.0 / k_end),
+                    Some(t) if f == 0.0 => (p + t, big_c),
+                    None if f == 0.0 && broken => (p, big_c),
+                    _ => (if f < 0.0 { -BIG } else { BIG }, big_c),
+                }
+            }
+            Element::Body { curve, k_el } => {
+                let dmax_c = c.max_d.max(0.0);
+                let fmax = curve.eval(dmax_c);
+                if f <= fmax {
+                    let p_c = dmax_c - fmax / k_el;
+                    return (p_c + f / k_el, 1.0 / k_el);
+                }
+                match curve.first_reach(dmax_c, f) {
+                    Some(x) => {
+                        let sl = curve.slope(x);
+                        (x, if sl > 0.0 { 1.0 / sl } else { big_c })
+                    }
+                    None => (BIG, big_c),
+                }
+            }
+            Element::LinearDamper { .. } | Element::QuadraticDamper { .. } | Element::Hydraulic { .. } => {
+                unreachable!("rate elements have no static inverse")
+            }
+        }
+    }
+
+    /// Elastic energy stored in the state (what unloading to zero force would give back), J.
+    pub fn stored_energy(&self, s: &LeafState) -> f64 {
+        match self {
+            Element::LinearSpring { k } => 0.5 * k * s.d * s.d,
+            Element::Gap { gap, k } => 0.5 * k * (s.d - gap).max(0.0).powi(2),
+            Element::Crush { k, .. } => 0.5 * s.f * s.f / k,
+            Element::Rubber(r) => r.stored_energy(s),
+            Element::Tube { k, .. } => 0.5 * s.f * s.f / k,
+            Element::Bolt { k, k_end, .. } => {
+                if s.flags & flag::BROKEN != 0 {
+                    0.5 * s.f * s.f / k_end
+                } else {
+                    0.5 * s.f * s.f / k
+                }
+            }
+            Element::Body { k_el, .. } => 0.5 * s.f * s.f / k_el,
+            Element::LinearDamper { .. } | Element::QuadraticDamper { .. } => 0.0,
+            // the static row is the gas spring: it gives back what it took
+            Element::Hydraulic { map, .. } => map.static_energy(s.d),
+        }
+    }
+
+    /// The discrete part of a state whose change marks an event. The rubber buffer adds the
+    /// sign of its deflection rate, so a reversal (the new neutral-line anchor) is an event.
+    #[inline]
+    pub fn regime(&self, s: &LeafState) -> (u8, i8, u8) {
+        match self {
+            Element::Rubber(_) => (s.branch, sgn(s.rate), s.flags),
+            _ => (s.branch, 0, s.flags),
+        }
+    }
+
+    // ------------------------------------------------------------------ rate elements
+
+    /// Force of a rate element at deflection `s` and rate `v`.
+    pub fn rate_force(&self, s: f64, v: f64) -> f64 {
+        match self {
+            Element::LinearDamper { c } => c * v,
+            Element::QuadraticDamper { c } => c * v * v.abs(),
+            Element::Hydraulic { map, c_ret } => {
+                if v >= 0.0 {
+                    map.force(s, v)
+                } else {
+                    map.static_force(s) + c_ret * v
+                }
+            }
+            _ => unreachable!("static elements are evaluated with trial"),
+        }
+    }
+
+    /// Deflection rate of a rate element that carries force `f` at deflection `s` (the inverse
+    /// of `rate_force` in v), with the hydraulic buffer's end stops applied.
+    pub fn velocity_for_force(&self, s: f64, f: f64) -> f64 {
+        match self {
+            Element::LinearDamper { c } => f / c,
+            Element::QuadraticDamper { c } => f.signum() * (f.abs() / c).sqrt(),
+            Element::Hydraulic { map, c_ret } => {
+                let f0 = map.static_force(s);
+                let v = if f >= f0 { map.velocity_for_force(s, f) } else { (f - f0) / c_ret };
+                if (s <= 0.0 && v < 0.0) || (s >= map.max_stroke() && v > 0.0) {
+                    0.0
+                } else {
+                    v
+                }
+            }
+            _ => unreachable!("static elements are evaluated with trial"),
+        }
+    }
+
+    /// Regime of a rate element for event detection.
+    pub fn rate_branch(&self, s: f64, v: f64) -> (u8, u8) {
+        match self {
+            Element::Hydraulic { map, .. } => {
+                if v > 0.0 {
+                    (branch::STROKING, 0)
+                } else if v < 0.0 {
+                    (branch::RETURNING, 0)
+                } else if s >= map.max_stroke() {
+                    (branch::SOLID, flag::SOLID)
+                } else {
+                    (branch::AT_REST, 0)
+                }
+            }
+            _ => (branch::ELASTIC, 0),
+        }
+    }
+}
+
+/// First p >= p0 where the elastic line k·(d − p) meets or falls below Y(p). None when it
+/// stays above Y up to and beyond the last knot (the tube then goes solid).
+fn first_line_crossing(y: &Table, p0: f64, d: f64, k: f64) -> Option<f64> {
+    let g = |p: f64| k * (d - p) - y.eval(p);
+    if g(p0) <= 0.0 {
+        return Some(p0);
+    }
+    let xs = y.xs();
+    let mut a = p0;
+    let start = xs.partition_point(|&x| x <= p0);
+    for &b in xs[start..].iter() {
+        if g(b) <= 0.0 {
+            // linear on [a, b]: exact crossing
+            let (ga, gb) = (g(a), g(b));
+            return Some(a + ga * (b - a) / (ga - gb));
+        }
+        a = b;
+    }
+    None
+}
+
+impl Rubber {
+    /// Force of the hysteretic part at deflection h in [0, stroke] along the path from the
+    /// committed point, with neutral-line anchor (a_d, a_f): eq. (2).
+    #[inline]
+    fn hys_force(&self, h: f64, a_d: f64, a_f: f64) -> (f64, u8) {
+        let n = a_f + self.k_eq * (h - a_d);
+        let lo = self.unload.eval(h);
+        let hi = self.load.eval(h);
+        if n >= hi {
+            (hi, branch::LOADING)
+        } else if n <= lo {
+            (lo, branch::UNLOADING)
+        } else {
+            (n, branch::NEUTRAL)
+        }
+    }
+
+    /// Committed deflection and force of the hysteretic part (the rubber itself, without the
+    /// solid block and the tension spring).
+    #[inline]
+    fn hys_committed(&self, c: &LeafState) -> (f64, f64) {
+        let h = c.d.clamp(0.0, self.stroke);
+        let f = c.f - self.k_solid * (c.d - self.stroke).max(0.0) - self.k_t * c.d.min(0.0);
+        (h, f)
+    }
+
+    /// Anchor of the neutral line for motion in direction `dir` from the committed state.
+    #[inline]
+    fn anchor(&self, c: &LeafState, dir: i8) -> (f64, f64) {
+        if c.dir == 0 || dir == c.dir {
+            (c.a_d, c.a_f)
+        } else {
+            self.hys_committed(c)
+        }
+    }
+
+    fn trial(&self, c: &LeafState, s: &mut LeafState) {
+        let d = s.d;
+        let (hc, _) = self.hys_committed(c);
+        let h = d.clamp(0.0, self.stroke);
+        let dir = if h > hc { 1 } else if h < hc { -1 } else { c.dir };
+        let (ad, af) = self.anchor(c, dir);
+        let (fh, br) = self.hys_force(h, ad, af);
+        s.a_d = ad;
+        s.a_f = af;
+        s.dir = dir;
+        s.f = fh + self.k_solid * (d - self.stroke).max(0.0) + self.k_t * d.min(0.0);
+        s.branch = if d > self.stroke {
+            s.flags |= flag::SOLID;
+            branch::SOLID
+        } else if d < 0.0 {
+            branch::TENSION
+        } else {
+            br
+        };
+        let w_hys = self.path_integral(hc, h, ad, af);
+        let e_solid = |x: f64| 0.5 * self.k_solid * (x - self.stroke).max(0.0).powi(2) + 0.5 * self.k_t * x.min(0.0).powi(2);
+        s.work = c.work + w_hys + e_solid(d) - e_solid(c.d);
+    }
+
+    /// Exact ∫ F dh of the clamped neutral line between a and b (either order).
+    fn path_integral(&self, a: f64, b: f64, ad: f64, af: f64) -> f64 {
+        if a == b {
+            return 0.0;
+        }
+        let (lo, hi, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
+        // breakpoints: knots of both curves (they share the deflection grid) and the crossings
+        // of the neutral line with each curve inside every segment
+        let xs = self.load.xs();
+        let mut total = 0.0;
+        let mut x0 = lo;
+        let start = xs.partition_point(|&x| x <= lo);
+        let mut knots = xs[start..].iter().copied().filter(|&x| x < hi).chain(std::iter::once(hi));
+        loop {
+            let x1 = match knots.next() {
+                Some(x) => x,
+                None => break,
+            };
+            // on [x0, x1] all three functions are linear
+            let mut pts = [x0, x1, x1, x1];
+            let mut n = 1;
+            for tab in [&self.load, &self.unload] {
+                let g0 = af + self.k_eq * (x0 - ad) - tab.eval(x0);
+                let g1 = af + self.k_eq * (x1 - ad) - tab.eval(x1);
+                if (g0 < 0.0 && g1 > 0.0) || (g0 > 0.0 && g1 < 0.0) {
+                    pts[n] = x0 + g0 / (g0 - g1) * (x1 - x0);
+                    n += 1;
+                }
+            }
+            pts[n] = x1;
+            pts[..=n].sort_by(|p, q| p.partial_cmp(q).unwrap());
+            for w in pts[..=n].windows(2) {
+                let (p, q) = (w[0], w[1]);
+                if q > p {
+                    let fp = self.hys_force(p, ad, af).0;
+                    let fq = self.hys_force(q, ad, af).0;
+                    total += 0.5 * (fp + fq) * (q - p);
+                }
+            }
+            x0 = x1;
+        }
+        sign * total
+    }
+
+    fn deflection_at(&self, c: &LeafState, f: f64) -> (f64, f64) {
+        let (_, fc) = self.hys_committed(c);
+        let dir: i8 = if f >= fc { 1 } else { -1 };
+        let (ad, af) = self.anchor(c, dir);
+        let f_top = self.hys_force(self.stroke, ad, af).0;
+        if f > f_top {
+            return (self.stroke + (f - f_top) / self.k_solid, 1.0 / self.k_solid);
+        }
+        let f_bot = self.hys_force(0.0, ad, af).0;
+        if f < f_bot {
+            return ((f - f_bot) / self.k_t, 1.0 / self.k_t);
+        }
+        let hn = ad + (f - af) / self.k_eq;
+        let (lo, hi) = (self.unload.eval(hn), self.load.eval(hn));
+        let (h, slope) = if f > hi {
+            let h = self.load.inverse(f);
+            (h, self.load.slope(h))
+        } else if f < lo {
+            let h = self.unload.inverse(f);
+            (h, self.unload.slope(h))
+        } else {
+            (hn, self.k_eq)
+        };
+        let h = h.clamp(0.0, self.stroke);
+        (h, if slope > 0.0 { 1.0 / slope } else { f64::INFINITY })
+    }
+
+    /// Energy returned by unloading from the state to zero deflection along the unloading path.
+    fn stored_energy(&self, s: &LeafState) -> f64 {
+        let h = s.d.clamp(0.0, self.stroke);
+        let fh = s.f - self.k_solid * (s.d - self.stroke).max(0.0) - self.k_t * s.d.min(0.0);
+        let e_extra = 0.5 * self.k_solid * (s.d - self.stroke).max(0.0).powi(2) + 0.5 * self.k_t * s.d.min(0.0).powi(2);
+        self.path_integral(0.0, h, h, fh).max(0.0) + e_extra
+    }
+}
+
+#[cfg(test)]
+mod tests;

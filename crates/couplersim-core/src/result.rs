@@ -1,0 +1,374 @@
+//! Output sampling (separate from stepping) and the results: time series of cars, interfaces,
+//! elements and energies, and the end figures in the paper's categories.
+use crate::element::{branch, Category};
+use crate::error::Result;
+use crate::model::Model;
+use crate::solver::{Method, Options};
+use crate::system::{rhs, History, Layout, Scratch};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolverStats {
+    pub method: String,
+    pub steps: u64,
+    pub rejected: u64,
+    /// extra step attempts spent locating regime switches
+    pub event_steps: u64,
+    pub events_located: u64,
+    pub rhs_evaluations: u64,
+    pub wall_time_s: f64,
+    pub dt_s: Option<f64>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    pub time_s: f64,
+    pub kind: String,
+    #[serde(rename = "where")]
+    pub location: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ElementSummary {
+    pub name: String,
+    pub interface: String,
+    pub kind: String,
+    pub category: Category,
+    pub max_deflection_m: f64,
+    pub capacity_m: Option<f64>,
+    pub peak_force_n: f64,
+    pub work_j: f64,
+    pub stored_j: f64,
+    pub dissipated_j: f64,
+    pub limit_exceeded: bool,
+    pub final_state: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InterfaceSummary {
+    pub name: String,
+    pub rear: String,
+    pub front: String,
+    pub peak_force_n: f64,
+    pub max_deflection_m: f64,
+    pub work_j: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CarSummary {
+    pub name: String,
+    pub train: String,
+    pub peak_acceleration_mps2: f64,
+    pub final_speed_mps: f64,
+    pub final_displacement_m: f64,
+}
+
+/// End figures, SI units (J, m, N). `balance_error` is relative to the initial energy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub initial_energy_j: f64,
+    pub final_kinetic_j: f64,
+    pub absorbed_couplers_j: f64,
+    pub absorbed_car_bodies_j: f64,
+    pub friction_j: f64,
+    pub stored_elastic_final_j: f64,
+    pub balance_error: f64,
+    pub max_abs_balance_error: f64,
+    pub energy_by_kind_j: BTreeMap<String, f64>,
+    pub elements: Vec<ElementSummary>,
+    pub interfaces: Vec<InterfaceSummary>,
+    pub cars: Vec<CarSummary>,
+}
+
+/// Time series, row-major (sample × item).
+#[derive(Debug, Clone, Default)]
+pub struct SimResult {
+    pub time: Vec<f64>,
+    pub car_names: Vec<String>,
+    pub car_u: Vec<f64>,
+    pub car_v: Vec<f64>,
+    pub car_a: Vec<f64>,
+    pub car_friction: Vec<f64>,
+    pub iface_names: Vec<String>,
+    pub iface_force: Vec<f64>,
+    pub iface_defl: Vec<f64>,
+    pub elem_names: Vec<String>,
+    pub elem_defl: Vec<f64>,
+    pub elem_force: Vec<f64>,
+    pub elem_branch: Vec<f64>,
+    pub elem_work: Vec<f64>,
+    pub elem_stored: Vec<f64>,
+    pub e_kinetic: Vec<f64>,
+    pub e_friction: Vec<f64>,
+    pub e_couplers: Vec<f64>,
+    pub e_car_bodies: Vec<f64>,
+    pub e_stored: Vec<f64>,
+    pub e_interfaces: Vec<f64>,
+    pub e_balance_error: Vec<f64>,
+    pub stats: SolverStats,
+    pub events: Vec<Event>,
+    pub summary: Option<Summary>,
+}
+
+impl SimResult {
+    pub fn n_samples(&self) -> usize {
+        self.time.len()
+    }
+    pub fn summary(&self) -> &Summary {
+        self.summary.as_ref().expect("a finished result has a summary")
+    }
+}
+
+pub(crate) struct Recorder {
+    out: SimResult,
+    output_dt: Option<f64>,
+    next_k: u64,
+    t_end: f64,
+    e0: f64,
+    ytmp: Vec<f64>,
+    ftmp: Vec<f64>,
+    pub rhs_evals: u64,
+    peak_elem_force: Vec<f64>,
+    peak_iface_force: Vec<f64>,
+    max_iface_defl: Vec<f64>,
+    peak_accel: Vec<f64>,
+    max_balance: f64,
+}
+
+impl Recorder {
+    pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64) -> Recorder {
+        let out = SimResult {
+            car_names: m.cars.iter().map(|c| c.name.clone()).collect(),
+            iface_names: m.interfaces.iter().map(|i| i.name.clone()).collect(),
+            elem_names: m.leaves.iter().map(|l| l.name.clone()).collect(),
+            ..Default::default()
+        };
+        Recorder {
+            out,
+            output_dt: o.output_dt,
+            next_k: 1,
+            t_end: o.t_end,
+            e0,
+            ytmp: vec![0.0; lay.len],
+            ftmp: vec![0.0; lay.len],
+            rhs_evals: 0,
+            peak_elem_force: vec![0.0; m.leaves.len()],
+            peak_iface_force: vec![0.0; m.interfaces.len()],
+            max_iface_defl: vec![0.0; m.interfaces.len()],
+            peak_accel: vec![0.0; m.cars.len()],
+            max_balance: 0.0,
+        }
+    }
+
+    fn leaf_work(m: &Model, lay: &Layout, y: &[f64], sc: &Scratch, l: usize) -> f64 {
+        match m.leaves[l].work_index {
+            Some(q) => y[lay.w_rate + q],
+            None => sc.leaves[l].work,
+        }
+    }
+
+    /// Energy figures of a state: (kinetic, friction, couplers, car bodies, stored, interfaces, error).
+    fn energies(&self, m: &Model, lay: &Layout, y: &[f64], sc: &Scratch) -> [f64; 7] {
+        let ke: f64 = m.cars.iter().enumerate().map(|(j, c)| 0.5 * c.mass * y[lay.v + j].powi(2)).sum();
+        let fr: f64 = y[lay.w_fric..lay.w_fric + lay.n_cars].iter().sum();
+        let wi: f64 = y[lay.w_iface..lay.w_fric].iter().sum();
+        let (mut cp, mut cb, mut stored) = (0.0, 0.0, 0.0);
+        for (l, leaf) in m.leaves.iter().enumerate() {
+            let w = Self::leaf_work(m, lay, y, sc, l);
+            match leaf.category {
+                Category::Coupler => cp += w,
+                Category::CarBody => cb += w,
+            }
+            stored += leaf.element.stored_energy(&sc.leaves[l]);
+        }
+        let err = (self.e0 - ke - fr - cp - cb) / self.e0.max(f64::MIN_POSITIVE);
+        [ke, fr, cp, cb, stored, wi, err]
+    }
+
+    pub fn record(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
+        let o = &mut self.out;
+        o.time.push(t);
+        let n = lay.n_cars;
+        o.car_u.extend_from_slice(&y[lay.u..lay.u + n]);
+        o.car_v.extend_from_slice(&y[lay.v..lay.v + n]);
+        o.car_a.extend_from_slice(&sc.car_accel);
+        o.car_friction.extend_from_slice(&sc.friction_force);
+        o.iface_force.extend_from_slice(&sc.iface_force);
+        o.iface_defl.extend_from_slice(&sc.iface_defl);
+        for (l, s) in sc.leaves.iter().enumerate() {
+            o.elem_defl.push(s.d);
+            o.elem_force.push(s.f);
+            o.elem_branch.push(s.branch as f64);
+            o.elem_work.push(Self::leaf_work(m, lay, y, sc, l));
+            o.elem_stored.push(m.leaves[l].element.stored_energy(s));
+        }
+        let e = self.energies(m, lay, y, sc);
+        let o = &mut self.out;
+        o.e_kinetic.push(e[0]);
+        o.e_friction.push(e[1]);
+        o.e_couplers.push(e[2]);
+        o.e_car_bodies.push(e[3]);
+        o.e_stored.push(e[4]);
+        o.e_interfaces.push(e[5]);
+        o.e_balance_error.push(e[6]);
+    }
+
+    fn next_sample_time(&self) -> f64 {
+        match self.output_dt {
+            Some(dt) => (self.next_k as f64 * dt).min(self.t_end),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Record the samples strictly inside (t0, t1) by cubic Hermite interpolation of the state;
+    /// element states there are trials from the history committed at t0.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stage: &mut Scratch) -> Result<()> {
+        let h = t1 - t0;
+        let eps = 1e-12 * t1.abs().max(1.0);
+        loop {
+            let ts = self.next_sample_time();
+            if !(ts < t1 - eps) {
+                return Ok(());
+            }
+            let th = (ts - t0) / h;
+            let (h00, h10, h01, h11) = (
+                2.0 * th.powi(3) - 3.0 * th * th + 1.0,
+                th.powi(3) - 2.0 * th * th + th,
+                -2.0 * th.powi(3) + 3.0 * th * th,
+                th.powi(3) - th * th,
+            );
+            for i in 0..y0.len() {
+                self.ytmp[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
+            }
+            let ytmp = std::mem::take(&mut self.ytmp);
+            let mut ftmp = std::mem::take(&mut self.ftmp);
+            rhs(m, lay, hist, ts, &ytmp, &mut ftmp, stage)?;
+            self.rhs_evals += 1;
+            self.record(m, lay, ts, &ytmp, stage);
+            self.ytmp = ytmp;
+            self.ftmp = ftmp;
+            self.next_k += 1;
+        }
+    }
+
+    /// Called after every accepted step with the committed state: tracks peaks and records the
+    /// sample that falls on the step end.
+    pub fn sample_at_step_end(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
+        for (l, s) in sc.leaves.iter().enumerate() {
+            self.peak_elem_force[l] = self.peak_elem_force[l].max(s.f);
+        }
+        for i in 0..sc.iface_force.len() {
+            self.peak_iface_force[i] = self.peak_iface_force[i].max(sc.iface_force[i]);
+            self.max_iface_defl[i] = self.max_iface_defl[i].max(sc.iface_defl[i]);
+        }
+        for j in 0..lay.n_cars {
+            self.peak_accel[j] = self.peak_accel[j].max(sc.car_accel[j].abs());
+        }
+        let e = self.energies(m, lay, y, sc);
+        self.max_balance = self.max_balance.max(e[6].abs());
+        let eps = 1e-12 * t.abs().max(1.0);
+        let at_end = t >= self.t_end - eps;
+        match self.output_dt {
+            None => self.record(m, lay, t, y, sc),
+            Some(_) => {
+                let ts = self.next_sample_time();
+                if (ts - t).abs() <= eps || (at_end && self.out.time.last().map_or(true, |&l| l < t - eps)) {
+                    self.record(m, lay, t, y, sc);
+                    self.next_k += 1;
+                }
+            }
+        }
+    }
+
+    pub fn finish(mut self, m: &Model, o: &Options, mut stats: SolverStats, events: Vec<Event>, hist: History) -> SimResult {
+        stats.method = match o.method {
+            Method::Rk4 => "rk4".into(),
+            Method::Dopri5 => "dopri5".into(),
+        };
+        match o.method {
+            Method::Rk4 => stats.dt_s = Some(o.dt),
+            Method::Dopri5 => {
+                stats.rtol = Some(o.rtol);
+                stats.atol = Some(o.atol);
+            }
+        }
+        let last = self.out.time.len() - 1;
+        let ns = m.leaves.len();
+        let row = |v: &Vec<f64>, k: usize, w: usize| v[last * w + k];
+        let mut by_kind: BTreeMap<String, f64> = BTreeMap::new();
+        let mut elements = Vec::new();
+        for (l, leaf) in m.leaves.iter().enumerate() {
+            let s = &hist.leaves[l];
+            let work = row(&self.out.elem_work, l, ns);
+            let stored = leaf.element.stored_energy(s);
+            *by_kind.entry(leaf.kind.to_string()).or_default() += work;
+            let cap = leaf.element.capacity();
+            elements.push(ElementSummary {
+                name: leaf.name.clone(),
+                interface: m.interfaces[leaf.interface].name.clone(),
+                kind: leaf.kind.into(),
+                category: leaf.category,
+                max_deflection_m: s.max_d,
+                capacity_m: cap,
+                peak_force_n: self.peak_elem_force[l],
+                work_j: work,
+                stored_j: stored,
+                dissipated_j: work - stored,
+                limit_exceeded: s.flags & crate::element::flag::LIMIT != 0,
+                final_state: branch::name(s.branch).into(),
+            });
+        }
+        let car_name = |c: Option<usize>| c.map(|c| m.cars[c].name.clone()).unwrap_or_else(|| crate::model::WALL.into());
+        let ni = m.interfaces.len();
+        let interfaces = m
+            .interfaces
+            .iter()
+            .enumerate()
+            .map(|(i, f)| InterfaceSummary {
+                name: f.name.clone(),
+                rear: car_name(f.rear),
+                front: car_name(f.front),
+                peak_force_n: self.peak_iface_force[i],
+                max_deflection_m: self.max_iface_defl[i],
+                work_j: f.leaves.iter().map(|&l| row(&self.out.elem_work, l, ns)).sum(),
+            })
+            .collect();
+        let nc = m.cars.len();
+        let cars = m
+            .cars
+            .iter()
+            .enumerate()
+            .map(|(j, c)| CarSummary {
+                name: c.name.clone(),
+                train: c.train.clone(),
+                peak_acceleration_mps2: self.peak_accel[j],
+                final_speed_mps: row(&self.out.car_v, j, nc),
+                final_displacement_m: row(&self.out.car_u, j, nc),
+            })
+            .collect();
+        let _ = ni;
+        let o_ = &self.out;
+        let summary = Summary {
+            initial_energy_j: self.e0,
+            final_kinetic_j: o_.e_kinetic[last],
+            absorbed_couplers_j: o_.e_couplers[last],
+            absorbed_car_bodies_j: o_.e_car_bodies[last],
+            friction_j: o_.e_friction[last],
+            stored_elastic_final_j: o_.e_stored[last],
+            balance_error: o_.e_balance_error[last],
+            max_abs_balance_error: self.max_balance.max(o_.e_balance_error.iter().fold(0.0, |a: f64, b| a.max(b.abs()))),
+            energy_by_kind_j: by_kind,
+            elements,
+            interfaces,
+            cars,
+        };
+        self.out.stats = stats;
+        self.out.events = events;
+        self.out.summary = Some(summary);
+        self.out
+    }
+}

@@ -1,0 +1,440 @@
+//! Time integration: fixed-step classical Runge–Kutta (the paper's RK4) and the adaptive
+//! Dormand–Prince 5(4) pair, with event location and output sampling as separate pieces.
+//!
+//! Contract with the elements: every stage evaluation reads the committed history; only an
+//! accepted step commits the trial states computed at its end. When the discrete regime of any
+//! element or car (branch, reversal, trigger, fracture, stick/slip) differs at the end of a step,
+//! the step is bisected until it ends just past the switch, so the next step starts on the new
+//! branch.
+use crate::element::flag;
+use crate::error::{Result, SimError};
+use crate::model::Model;
+use crate::result::{Event, Recorder, SimResult, SolverStats};
+use crate::system::{rhs, History, Layout, Mode, Scratch};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// classical fourth-order Runge–Kutta with fixed step `dt`
+    Rk4,
+    /// Dormand–Prince 5(4) with error control (`rtol`, `atol`)
+    Dopri5,
+}
+
+/// Solver options. Units: seconds, metres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Options {
+    pub method: Method,
+    /// simulated time, s
+    pub t_end: f64,
+    /// RK4 step, s
+    pub dt: f64,
+    /// adaptive: relative tolerance
+    pub rtol: f64,
+    /// adaptive: absolute tolerance on displacements (m) and speeds (m/s)
+    pub atol: f64,
+    /// adaptive: first step, s (None: chosen from the tolerances)
+    pub h_init: Option<f64>,
+    /// adaptive: largest step, s
+    pub h_max: f64,
+    /// adaptive: smallest step before the run fails, s
+    pub h_min: f64,
+    /// budget of step attempts
+    pub max_steps: u64,
+    /// output sampling interval, s (None: every accepted step)
+    pub output_dt: Option<f64>,
+    /// land steps on regime switches
+    pub locate_events: bool,
+    /// width to which a switch is located, s
+    pub event_tol: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            method: Method::Dopri5,
+            t_end: 1.0,
+            dt: 1e-4,
+            rtol: 1e-6,
+            atol: 1e-9,
+            h_init: None,
+            h_max: 5e-3,
+            h_min: 1e-12,
+            max_steps: 50_000_000,
+            output_dt: Some(1e-3),
+            locate_events: true,
+            event_tol: 1e-7,
+        }
+    }
+}
+
+impl Options {
+    pub fn validate(&self) -> Result<()> {
+        let pos = |k: &str, v: f64| -> Result<()> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(SimError::invalid(format!("solver.{k}"), format!("must be positive, got {v}")))
+            }
+        };
+        pos("t_end", self.t_end)?;
+        match self.method {
+            Method::Rk4 => pos("dt", self.dt)?,
+            Method::Dopri5 => {
+                pos("rtol", self.rtol)?;
+                pos("atol", self.atol)?;
+                pos("h_max", self.h_max)?;
+                pos("h_min", self.h_min)?;
+                if let Some(h) = self.h_init {
+                    pos("h_init", h)?;
+                }
+            }
+        }
+        if let Some(o) = self.output_dt {
+            pos("output_dt", o)?;
+        }
+        pos("event_tol", self.event_tol)?;
+        Ok(())
+    }
+}
+
+// Dormand–Prince 5(4) tableau
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+];
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+
+/// Work arrays of the integrator (allocated once per run).
+struct Stepper {
+    k: Vec<Vec<f64>>,
+    ytmp: Vec<f64>,
+    y_new: Vec<f64>,
+    f_new: Vec<f64>,
+    err: Vec<f64>,
+    stage: Scratch,
+    end: Scratch,
+    rhs_evals: u64,
+}
+
+impl Stepper {
+    /// One step of size h from (t, y) with f0 = f(t, y). Leaves y_new, f_new = f(t+h, y_new)
+    /// and the end-of-step trial states in `end`; returns the scaled error norm (0 for RK4).
+    fn step(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], f0: &[f64], h: f64) -> Result<f64> {
+        let n = y.len();
+        match o.method {
+            Method::Rk4 => {
+                let half = 0.5 * h;
+                for i in 0..n {
+                    self.ytmp[i] = y[i] + half * f0[i];
+                }
+                rhs(m, lay, hist, t + half, &self.ytmp, &mut self.k[1], &mut self.stage)?;
+                for i in 0..n {
+                    self.ytmp[i] = y[i] + half * self.k[1][i];
+                }
+                rhs(m, lay, hist, t + half, &self.ytmp, &mut self.k[2], &mut self.stage)?;
+                for i in 0..n {
+                    self.ytmp[i] = y[i] + h * self.k[2][i];
+                }
+                rhs(m, lay, hist, t + h, &self.ytmp, &mut self.k[3], &mut self.stage)?;
+                for i in 0..n {
+                    self.y_new[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
+                }
+                rhs(m, lay, hist, t + h, &self.y_new, &mut self.f_new, &mut self.end)?;
+                self.rhs_evals += 4;
+                Ok(0.0)
+            }
+            Method::Dopri5 => {
+                self.k[0].copy_from_slice(f0);
+                for s in 1..7 {
+                    for i in 0..n {
+                        let mut acc = 0.0;
+                        for (j, a) in A[s][..s].iter().enumerate() {
+                            acc += a * self.k[j][i];
+                        }
+                        self.ytmp[i] = y[i] + h * acc;
+                    }
+                    if s < 6 {
+                        let (_, rest) = self.k.split_at_mut(s);
+                        rhs(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage)?;
+                    } else {
+                        // stage 7 is f at the 5th-order solution (FSAL): it is also the end evaluation
+                        self.y_new.copy_from_slice(&self.ytmp);
+                        rhs(m, lay, hist, t + h, &self.y_new, &mut self.f_new, &mut self.end)?;
+                    }
+                }
+                self.rhs_evals += 6;
+                let mut sum = 0.0;
+                for i in 0..n {
+                    let mut e = 0.0;
+                    for s in 0..6 {
+                        e += (B5[s] - B4[s]) * self.k[s][i];
+                    }
+                    e += (B5[6] - B4[6]) * self.f_new[i];
+                    e *= h;
+                    self.err[i] = e;
+                    let scale = if i < lay.w_rate {
+                        o.atol + o.rtol * y[i].abs().max(self.y_new[i].abs())
+                    } else {
+                        o.rtol * (e_scale + y[i].abs().max(self.y_new[i].abs()))
+                    };
+                    let r = e / scale;
+                    sum += r * r;
+                }
+                Ok((sum / n as f64).sqrt())
+            }
+        }
+    }
+}
+
+/// Does any element or car end the step in another regime than it started?
+fn regime_changed(m: &Model, hist: &History, end: &Scratch) -> bool {
+    for (l, leaf) in m.leaves.iter().enumerate() {
+        if leaf.element.regime(&end.leaves[l]) != leaf.element.regime(&hist.leaves[l]) {
+            return true;
+        }
+    }
+    end.modes != hist.modes
+}
+
+/// Name of the model item that holds state component i.
+fn describe(m: &Model, lay: &Layout, i: usize) -> String {
+    if i < lay.v {
+        format!("displacement of car '{}'", m.cars[i - lay.u].name)
+    } else if i < lay.s {
+        format!("speed of car '{}'", m.cars[i - lay.v].name)
+    } else if i < lay.w_rate {
+        let j = i - lay.s;
+        let iface = m
+            .nodes
+            .iter()
+            .enumerate()
+            .find_map(|(_, n)| match n {
+                crate::model::Node::Series { rates, .. } if rates.iter().any(|r| r.1 == j) => Some(()),
+                _ => None,
+            })
+            .map(|_| "a rate element's stroke".to_string());
+        iface.unwrap_or_else(|| "a rate element's stroke".into())
+    } else if i < lay.w_iface {
+        let q = i - lay.w_rate;
+        let leaf = m.leaves.iter().find(|l| l.work_index == Some(q)).map(|l| l.name.clone()).unwrap_or_default();
+        format!("work of '{leaf}'")
+    } else if i < lay.w_fric {
+        format!("work at interface '{}'", m.interfaces[i - lay.w_iface].name)
+    } else {
+        format!("friction work of car '{}'", m.cars[i - lay.w_fric].name)
+    }
+}
+
+/// Simulate the compiled model. `progress(t)` is called now and then with the simulated time;
+/// returning false cancels the run.
+pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
+    o.validate()?;
+    let start = std::time::Instant::now();
+    let lay = Layout::of(m);
+    let n = lay.len;
+    let mut y = vec![0.0; n];
+    for (j, c) in m.cars.iter().enumerate() {
+        y[lay.v + j] = c.v0;
+    }
+    let mut hist = History::initial(m);
+    for (j, c) in m.cars.iter().enumerate() {
+        if c.friction.is_some() && c.v0 != 0.0 {
+            hist.modes[j] = Mode::Slip(if c.v0 > 0.0 { 1 } else { -1 });
+        }
+    }
+    let e0 = m.initial_energy();
+    let e_scale = e0.max(1.0);
+    let mut st = Stepper {
+        k: vec![vec![0.0; n]; 7],
+        ytmp: vec![0.0; n],
+        y_new: vec![0.0; n],
+        f_new: vec![0.0; n],
+        err: vec![0.0; n],
+        stage: Scratch::new(m),
+        end: Scratch::new(m),
+        rhs_evals: 0,
+    };
+    let mut f0 = vec![0.0; n];
+    // the state at t = 0 defines the initial regimes
+    rhs(m, &lay, &hist, 0.0, &y, &mut f0, &mut st.end)?;
+    st.rhs_evals += 1;
+    hist.leaves.copy_from_slice(&st.end.leaves);
+    hist.node_force.copy_from_slice(&st.end.node_force);
+    hist.modes.copy_from_slice(&st.end.modes);
+    let mut rec = Recorder::new(m, &lay, o, e0);
+    rec.record(m, &lay, 0.0, &y, &st.end);
+
+    let mut stats = SolverStats::default();
+    let mut events: Vec<Event> = Vec::new();
+    let mut t = 0.0;
+    let mut h = match o.method {
+        Method::Rk4 => o.dt,
+        Method::Dopri5 => o.h_init.unwrap_or((1e-3 * o.rtol.powf(0.2)).min(o.h_max)),
+    };
+    let mut attempts: u64 = 0;
+    let mut tiny_events = 0u32;
+    let mut next_report = 0u64;
+    let t_end = o.t_end;
+    while t < t_end * (1.0 - 1e-14) {
+        if attempts >= o.max_steps {
+            return Err(SimError::TooManySteps { time_s: t, steps: attempts });
+        }
+        let mut hs = match o.method {
+            // realign to the fixed grid after an event-shortened step
+            Method::Rk4 => {
+                let next_grid = ((t / o.dt + 1e-9).floor() + 1.0) * o.dt;
+                (next_grid - t).min(o.dt)
+            }
+            Method::Dopri5 => h.min(o.h_max),
+        };
+        if t + hs > t_end * (1.0 - 1e-12) {
+            hs = t_end - t;
+        }
+        attempts += 1;
+        let err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
+        if o.method == Method::Dopri5 {
+            if !(err <= 1.0) {
+                stats.rejected += 1;
+                let fac = if err.is_finite() { (0.9 * err.powf(-0.2)).clamp(0.1, 0.9) } else { 0.1 };
+                h = hs * fac;
+                if h < o.h_min {
+                    let worst = (0..n).max_by(|&a, &b| st.err[a].abs().partial_cmp(&st.err[b].abs()).unwrap_or(std::cmp::Ordering::Equal)).unwrap_or(0);
+                    return Err(SimError::StepUnderflow { time_s: t, step_s: h, location: describe(m, &lay, worst) });
+                }
+                continue;
+            }
+            h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+        }
+        let mut located = false;
+        if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end) {
+            // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi
+            let (mut lo, mut hi) = (0.0, hs);
+            while hi - lo > o.event_tol {
+                let mid = 0.5 * (lo + hi);
+                st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, mid)?;
+                stats.event_steps += 1;
+                if regime_changed(m, &hist, &st.end) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hi)?;
+            stats.event_steps += 1;
+            hs = hi;
+            located = true;
+            stats.events_located += 1;
+        }
+        tiny_events = if located && hs <= 4.0 * o.event_tol { tiny_events + 1 } else { 0 };
+        if let Some(i) = st.y_new.iter().position(|x| !x.is_finite()) {
+            return Err(SimError::NonFinite { time_s: t + hs, location: describe(m, &lay, i) });
+        }
+        // ---- accept: output samples inside the step (they see the old history)
+        let t_new = t + hs;
+        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, &mut st.stage)?;
+        // ---- commit
+        let mut recompute = located;
+        for (i, iface) in m.interfaces.iter().enumerate() {
+            if let Some(jl) = st.end.jump[i] {
+                // the member that jumped takes what the massless chain released (see docs)
+                let w_if = st.y_new[lay.w_iface + i] - y[lay.w_iface + i];
+                let mut w_el = 0.0;
+                for &l in &iface.leaves {
+                    w_el += match m.leaves[l].work_index {
+                        Some(q) => st.y_new[lay.w_rate + q] - y[lay.w_rate + q],
+                        None => st.end.leaves[l].work - hist.leaves[l].work,
+                    };
+                }
+                st.end.leaves[jl].work += w_if - w_el;
+            }
+        }
+        for (l, leaf) in m.leaves.iter().enumerate() {
+            if let Some(q) = leaf.work_index {
+                st.end.leaves[l].work = st.y_new[lay.w_rate + q];
+            }
+            let (old, new) = (hist.leaves[l].flags, st.end.leaves[l].flags);
+            for (bit, kind) in [
+                (flag::TRIGGERED, "tube_triggered"),
+                (flag::BROKEN, "bolt_fractured"),
+                (flag::LIMIT, "stroke_limit_exceeded"),
+                (flag::SOLID, "solid_contact"),
+            ] {
+                if new & bit != 0 && old & bit == 0 {
+                    events.push(Event { time_s: t_new, kind: kind.into(), location: leaf.name.clone() });
+                }
+            }
+            if leaf.kind == "gap" {
+                let closed = st.end.leaves[l].branch == crate::element::branch::CLOSED;
+                let was = hist.leaves[l].branch == crate::element::branch::CLOSED;
+                if closed != was {
+                    events.push(Event { time_s: t_new, kind: if closed { "contact" } else { "separation" }.into(), location: leaf.name.clone() });
+                }
+            }
+        }
+        for j in 0..lay.n_cars {
+            let old = hist.modes[j];
+            let mut new = st.end.modes[j];
+            if let (Mode::Slip(d_old), Mode::Slip(d_new)) = (old, new) {
+                if d_old != d_new {
+                    // speed crossed zero: stick if the static limit holds, else slide the other way
+                    let car = &m.cars[j];
+                    let fr = &m.friction[car.friction.unwrap()];
+                    let limit = fr.static_mu * car.mass * m.gravity;
+                    let fc = st.end.car_accel[j] * car.mass - st.end.friction_force[j];
+                    if fc.abs() <= limit {
+                        let v = st.y_new[lay.v + j];
+                        // the speed left over from the located crossing is taken by the brake
+                        st.y_new[lay.w_fric + j] += 0.5 * car.mass * v * v;
+                        st.y_new[lay.v + j] = 0.0;
+                        new = Mode::Stuck;
+                    } else {
+                        new = Mode::Slip(if fc > 0.0 { 1 } else { -1 });
+                    }
+                    recompute = true;
+                }
+            }
+            if new != old {
+                let kind = match new {
+                    Mode::Stuck => "car_stuck",
+                    Mode::Slip(_) => "car_sliding",
+                    Mode::Free => "car_free",
+                };
+                events.push(Event { time_s: t_new, kind: kind.into(), location: m.cars[j].name.clone() });
+            }
+            st.end.modes[j] = new;
+        }
+        hist.leaves.copy_from_slice(&st.end.leaves);
+        hist.node_force.copy_from_slice(&st.end.node_force);
+        hist.modes.copy_from_slice(&st.end.modes);
+        t = t_new;
+        y.copy_from_slice(&st.y_new);
+        if recompute {
+            rhs(m, &lay, &hist, t, &y, &mut f0, &mut st.end)?;
+            st.rhs_evals += 1;
+        } else {
+            f0.copy_from_slice(&st.f_new);
+        }
+        rec.sample_at_step_end(m, &lay, t, &y, &st.end);
+        stats.steps += 1;
+        if stats.steps >= next_report {
+            next_report = stats.steps + 200;
+            if !progress(t) {
+                return Err(SimError::Cancelled { time_s: t });
+            }
+        }
+    }
+    progress(t);
+    stats.rhs_evaluations = st.rhs_evals + rec.rhs_evals;
+    stats.wall_time_s = start.elapsed().as_secs_f64();
+    Ok(rec.finish(m, o, stats, events, hist))
+}

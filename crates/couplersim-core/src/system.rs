@@ -1,0 +1,419 @@
+//! The right-hand side of the equations of motion, M ẍ = F_c + F_f (paper eq. (1)), together
+//! with the force equilibrium of the massless series chains and the wheel–rail friction.
+//!
+//! State vector layout (see [`Layout`]): car displacements u, car velocities v, deflections of
+//! the rate elements that sit in series chains, and the work quadratures (rate elements,
+//! interfaces, friction per car). Element history lives outside the vector, in the committed
+//! [`History`]; an evaluation reads it and writes trial states into a [`Scratch`].
+use crate::element::LeafState;
+use crate::error::{Result, SimError};
+use crate::model::{Model, Node};
+use crate::roots::solve_increasing;
+
+/// Friction regime of a car.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// not braked
+    Free,
+    /// braked and at rest: friction holds the car up to the static limit
+    Stuck,
+    /// braked and sliding in direction ±1
+    Slip(i8),
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Layout {
+    pub n_cars: usize,
+    pub u: usize,
+    pub v: usize,
+    pub s: usize,
+    pub w_rate: usize,
+    pub w_iface: usize,
+    pub w_fric: usize,
+    pub len: usize,
+}
+
+impl Layout {
+    pub fn of(m: &Model) -> Layout {
+        let n = m.n_cars();
+        let u = 0;
+        let v = n;
+        let s = 2 * n;
+        let w_rate = s + m.n_rate_states;
+        let w_iface = w_rate + m.n_rate_work;
+        let w_fric = w_iface + m.interfaces.len();
+        Layout { n_cars: n, u, v, s, w_rate, w_iface, w_fric, len: w_fric + n }
+    }
+}
+
+/// Committed history: what only an accepted step may change.
+#[derive(Debug, Clone)]
+pub struct History {
+    pub leaves: Vec<LeafState>,
+    pub node_force: Vec<f64>,
+    pub modes: Vec<Mode>,
+}
+
+impl History {
+    pub fn initial(m: &Model) -> History {
+        History {
+            leaves: vec![LeafState::default(); m.leaves.len()],
+            node_force: vec![0.0; m.nodes.len()],
+            modes: m.cars.iter().map(|c| if c.friction.is_some() { Mode::Stuck } else { Mode::Free }).collect(),
+        }
+    }
+}
+
+/// Trial quantities written by one evaluation.
+#[derive(Debug, Clone)]
+pub struct Scratch {
+    pub leaves: Vec<LeafState>,
+    pub node_force: Vec<f64>,
+    pub modes: Vec<Mode>,
+    pub iface_force: Vec<f64>,
+    pub iface_defl: Vec<f64>,
+    pub car_accel: Vec<f64>,
+    pub friction_force: Vec<f64>,
+    /// per interface: the element that took a jump of the series equilibrium (a plateau that
+    /// flowed, a bolt that broke), if any
+    pub jump: Vec<Option<usize>>,
+}
+
+impl Scratch {
+    pub fn new(m: &Model) -> Scratch {
+        let n = m.n_cars();
+        Scratch {
+            leaves: vec![LeafState::default(); m.leaves.len()],
+            node_force: vec![0.0; m.nodes.len()],
+            modes: vec![Mode::Free; n],
+            iface_force: vec![0.0; m.interfaces.len()],
+            iface_defl: vec![0.0; m.interfaces.len()],
+            car_accel: vec![0.0; n],
+            friction_force: vec![0.0; n],
+            jump: vec![None; m.interfaces.len()],
+        }
+    }
+}
+
+struct Eval<'a> {
+    m: &'a Model,
+    h: &'a History,
+    s: &'a [f64],
+    ds: &'a mut [f64],
+    dw: &'a mut [f64],
+    out: &'a mut Scratch,
+    t: f64,
+    iface: usize,
+}
+
+impl<'a> Eval<'a> {
+    fn fail(&self) -> SimError {
+        SimError::NoConvergence { time_s: self.t, location: format!("interface '{}'", self.m.interfaces[self.iface].name) }
+    }
+
+    /// Force of node `n` at deflection `d` and rate `rate`; writes the trial states below it.
+    fn force(&mut self, n: usize, d: f64, rate: f64) -> Result<f64> {
+        let f = match &self.m.nodes[n] {
+            Node::Leaf(l) => {
+                let l = *l;
+                let leaf = &self.m.leaves[l];
+                if let Some(q) = leaf.work_index {
+                    let f = leaf.element.rate_force(d, rate);
+                    let (br, fl) = leaf.element.rate_branch(d, rate);
+                    let c = &self.h.leaves[l];
+                    self.out.leaves[l] = LeafState { d, f, rate, branch: br, flags: c.flags | fl, max_d: c.max_d.max(d), ..*c };
+                    self.dw[q] = f * rate;
+                    f
+                } else {
+                    let st = leaf.element.trial(&self.h.leaves[l], d, rate);
+                    self.out.leaves[l] = st;
+                    st.f
+                }
+            }
+            Node::Parallel(children) => {
+                let mut f = 0.0;
+                for &c in children.iter() {
+                    f += self.force(c, d, rate)?;
+                }
+                f
+            }
+            Node::Series { statics, rates, kinematic } => {
+                if let Some(k) = kinematic {
+                    self.force(*k, d, rate)?
+                } else {
+                    let offset: f64 = rates.iter().map(|&(_, j)| self.s[j]).sum();
+                    let f = self.series_force(n, statics, d - offset)?;
+                    let mut rate_static = rate;
+                    for &(child, j) in rates.iter() {
+                        let v = self.rate_for_force(child, self.s[j], f)?;
+                        self.ds[j] = v;
+                        rate_static -= v;
+                        self.force(child, self.s[j], v)?;
+                    }
+                    self.distribute(statics, f, d - offset, rate_static)?;
+                    f
+                }
+            }
+        };
+        if !f.is_finite() {
+            return Err(SimError::NonFinite { time_s: self.t, location: format!("interface '{}'", self.m.interfaces[self.iface].name) });
+        }
+        self.out.node_force[n] = f;
+        Ok(f)
+    }
+
+    /// Generalised inverse of a static node: deflection at force f and its compliance.
+    fn deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
+        match &self.m.nodes[n] {
+            Node::Leaf(l) => Ok(self.m.leaves[*l].element.deflection_at(&self.h.leaves[*l], f)),
+            Node::Series { statics, .. } => {
+                let (mut d, mut c) = (0.0, 0.0);
+                for &k in statics.iter() {
+                    let (dk, ck) = self.deflection(k, f)?;
+                    d += dk;
+                    c += ck;
+                }
+                Ok((d, c))
+            }
+            Node::Parallel(_) => {
+                // rare (a parallel group inside a series): solve the forward law for δ
+                let r = solve_increasing(
+                    |x| match self.force(n, x, 0.0) {
+                        Ok(g) => (g - f, f64::NAN),
+                        Err(_) => (f64::NAN, f64::NAN),
+                    },
+                    0.0,
+                    1e-3,
+                    1e-9 * f.abs().max(1e3),
+                    1e-13,
+                );
+                if !r.converged {
+                    return Err(self.fail());
+                }
+                let eps = 1e-9;
+                let k = (self.force(n, r.x + eps, 0.0)? - self.force(n, r.x, 0.0)?) / eps;
+                Ok((r.x, if k > 0.0 { 1.0 / k } else { f64::INFINITY }))
+            }
+        }
+    }
+
+    /// The common force of the static members of a series whose total deflection is `target`.
+    fn series_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<f64> {
+        let guess = self.h.node_force[n];
+        let tol_r = 1e-13 + 1e-12 * target.abs();
+        let tol_x = 1e-9 * guess.abs().max(1e3);
+        let mut err = None;
+        let root = solve_increasing(
+            |f| {
+                let (mut d, mut c) = (0.0, 0.0);
+                for &k in statics {
+                    match self.deflection(k, f) {
+                        Ok((dk, ck)) => {
+                            d += dk;
+                            c += ck;
+                        }
+                        Err(e) => {
+                            err = Some(e);
+                            return (0.0, 0.0);
+                        }
+                    }
+                }
+                (d - target, c)
+            },
+            guess,
+            1e3_f64.max(0.01 * guess.abs()),
+            tol_r,
+            tol_x,
+        );
+        if let Some(e) = err {
+            return Err(e);
+        }
+        if !root.converged {
+            return Err(self.fail());
+        }
+        Ok(root.x)
+    }
+
+    /// Split deflection and rate among the static members of a series at force f: each gets its
+    /// inverse-law deflection; what remains at a jump goes to the member that jumps.
+    fn distribute(&mut self, statics: &[usize], f: f64, target: f64, rate: f64) -> Result<()> {
+        // small fixed arrays keep the step loop free of allocation for usual assemblies
+        const N: usize = 16;
+        if statics.len() > N {
+            return self.distribute_slow(statics, f, target, rate);
+        }
+        let mut d = [0.0; N];
+        let mut c = [0.0; N];
+        let mut sum = 0.0;
+        for (i, &k) in statics.iter().enumerate() {
+            let (dk, ck) = self.deflection(k, f)?;
+            d[i] = dk;
+            c[i] = ck;
+            sum += dk;
+        }
+        let rem = target - sum;
+        let tol = 1e-12 + 1e-12 * target.abs();
+        if rem.abs() > tol {
+            let j = self.jump_member(statics, f)?;
+            d[j] += rem;
+            self.out.jump[self.iface] = Some(self.first_leaf(statics[j]));
+        }
+        let n_inf = c[..statics.len()].iter().filter(|x| x.is_infinite()).count();
+        let csum: f64 = c[..statics.len()].iter().sum();
+        for (i, &k) in statics.iter().enumerate() {
+            let share = if n_inf > 0 {
+                if c[i].is_infinite() {
+                    1.0 / n_inf as f64
+                } else {
+                    0.0
+                }
+            } else if csum > 0.0 {
+                c[i] / csum
+            } else {
+                1.0 / statics.len() as f64
+            };
+            self.force(k, d[i], rate * share)?;
+        }
+        Ok(())
+    }
+
+    fn distribute_slow(&mut self, statics: &[usize], f: f64, target: f64, rate: f64) -> Result<()> {
+        let mut dc = Vec::with_capacity(statics.len());
+        for &k in statics {
+            dc.push(self.deflection(k, f)?);
+        }
+        let rem = target - dc.iter().map(|x| x.0).sum::<f64>();
+        if rem.abs() > 1e-12 + 1e-12 * target.abs() {
+            let j = self.jump_member(statics, f)?;
+            dc[j].0 += rem;
+            self.out.jump[self.iface] = Some(self.first_leaf(statics[j]));
+        }
+        let n_inf = dc.iter().filter(|x| x.1.is_infinite()).count();
+        let csum: f64 = dc.iter().map(|x| x.1).sum();
+        for (i, &k) in statics.iter().enumerate() {
+            let share = if n_inf > 0 {
+                if dc[i].1.is_infinite() {
+                    1.0 / n_inf as f64
+                } else {
+                    0.0
+                }
+            } else if csum > 0.0 {
+                dc[i].1 / csum
+            } else {
+                1.0 / statics.len() as f64
+            };
+            self.force(k, dc[i].0, rate * share)?;
+        }
+        Ok(())
+    }
+
+    /// The member whose deflection jumps at force f (largest change across a narrow band).
+    fn jump_member(&mut self, statics: &[usize], f: f64) -> Result<usize> {
+        let df = 1e-7 * f.abs().max(1e3);
+        let mut best = (0usize, f64::NEG_INFINITY);
+        for (i, &k) in statics.iter().enumerate() {
+            let jump = self.deflection(k, f + df)?.0 - self.deflection(k, f - df)?.0;
+            if jump > best.1 {
+                best = (i, jump);
+            }
+        }
+        Ok(best.0)
+    }
+
+    fn first_leaf(&self, n: usize) -> usize {
+        match &self.m.nodes[n] {
+            Node::Leaf(l) => *l,
+            Node::Series { statics, .. } => self.first_leaf(statics[0]),
+            Node::Parallel(c) => self.first_leaf(c[0]),
+        }
+    }
+
+    /// Deflection rate of a rate member of a series at deflection s carrying force f.
+    fn rate_for_force(&mut self, n: usize, s: f64, f: f64) -> Result<f64> {
+        if let Node::Leaf(l) = &self.m.nodes[n] {
+            return Ok(self.m.leaves[*l].element.velocity_for_force(s, f));
+        }
+        let r = solve_increasing(
+            |v| match self.force(n, s, v) {
+                Ok(g) => (g - f, f64::NAN),
+                Err(_) => (f64::NAN, f64::NAN),
+            },
+            0.0,
+            0.1,
+            1e-9 * f.abs().max(1e3),
+            1e-14,
+        );
+        if !r.converged {
+            return Err(self.fail());
+        }
+        Ok(r.x)
+    }
+}
+
+/// Evaluate dy = f(t, y) from the committed history `h`, writing trial states to `out`.
+pub fn rhs(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch) -> Result<()> {
+    let n = lay.n_cars;
+    for x in out.car_accel.iter_mut() {
+        *x = 0.0;
+    }
+    for j in out.jump.iter_mut() {
+        *j = None;
+    }
+    let (head, tail) = dy.split_at_mut(lay.w_rate);
+    let (head, ds) = head.split_at_mut(lay.s);
+    let (dw, rest) = tail.split_at_mut(lay.w_iface - lay.w_rate);
+    let (dwi, dwf) = rest.split_at_mut(lay.w_fric - lay.w_iface);
+    let s = &y[lay.s..lay.w_rate];
+    for (i, iface) in m.interfaces.iter().enumerate() {
+        let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
+        let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
+        let d = ur - uf;
+        let rate = vr - vf;
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i };
+        let f = ev.force(iface.root, d, rate)?;
+        out.iface_force[i] = f;
+        out.iface_defl[i] = d;
+        dwi[i] = f * rate;
+        // compression pushes the rear car back and the front car forward
+        if let Some(c) = iface.rear {
+            out.car_accel[c] -= f;
+        }
+        if let Some(c) = iface.front {
+            out.car_accel[c] += f;
+        }
+    }
+    for j in 0..n {
+        let car = &m.cars[j];
+        let fc = out.car_accel[j];
+        let v = y[lay.v + j];
+        let (mode, ff) = match (h.modes[j], car.friction) {
+            (_, None) => (Mode::Free, 0.0),
+            (Mode::Stuck, Some(k)) => {
+                let fr = &m.friction[k];
+                let limit = fr.static_mu * car.mass * m.gravity;
+                if fc.abs() <= limit {
+                    (Mode::Stuck, -fc)
+                } else {
+                    let dir = if fc > 0.0 { 1 } else { -1 };
+                    (Mode::Slip(dir), -(dir as f64) * fr.mu.eval(v.abs()).max(0.0) * car.mass * m.gravity)
+                }
+            }
+            (Mode::Slip(dir), Some(k)) => {
+                let fr = &m.friction[k];
+                let ff = -(dir as f64) * fr.mu.eval(v.abs()).max(0.0) * car.mass * m.gravity;
+                // a sign change of v against the sliding direction is the stick event
+                let mode = if v * (dir as f64) < 0.0 { Mode::Slip(-dir) } else { Mode::Slip(dir) };
+                (mode, ff)
+            }
+            (Mode::Free, Some(_)) => unreachable!("braked cars start stuck or sliding"),
+        };
+        out.modes[j] = mode;
+        out.friction_force[j] = ff;
+        let a = if mode == Mode::Stuck { 0.0 } else { (fc + ff) / car.mass };
+        out.car_accel[j] = a;
+        head[lay.u + j] = v;
+        head[lay.v + j] = a;
+        dwf[j] = if mode == Mode::Stuck { 0.0 } else { -ff * v };
+    }
+    Ok(())
+}

@@ -1,0 +1,398 @@
+//! Piecewise-linear lookup tables (the paper's "lookup table" form of the characteristic curves)
+//! and the 2-D force map of the hydraulic buffer.
+use crate::error::{Result, SimError};
+
+/// y(x), piecewise linear between knots, linear extrapolation with the end slopes.
+/// Knots are strictly increasing in x. `cum` holds the exact integral of y from x[0] to each knot,
+/// so integrals and stored-energy figures are exact for the interpolated curve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    cum: Vec<f64>,
+}
+
+impl Table {
+    pub fn new(x: Vec<f64>, y: Vec<f64>, path: &str) -> Result<Self> {
+        if x.len() != y.len() {
+            return Err(SimError::invalid(path, format!("x has {} points but y has {}", x.len(), y.len())));
+        }
+        if x.len() < 2 {
+            return Err(SimError::invalid(path, "a curve needs at least 2 points"));
+        }
+        for (i, (a, b)) in x.iter().zip(&y).enumerate() {
+            if !a.is_finite() || !b.is_finite() {
+                return Err(SimError::invalid(path, format!("point {i} ({a}, {b}) is not finite")));
+            }
+        }
+        for i in 1..x.len() {
+            if x[i] <= x[i - 1] {
+                return Err(SimError::invalid(
+                    path,
+                    format!("x must be strictly increasing, but x[{}] = {} follows x[{}] = {}", i, x[i], i - 1, x[i - 1]),
+                ));
+            }
+        }
+        let mut cum = vec![0.0; x.len()];
+        for i in 1..x.len() {
+            cum[i] = cum[i - 1] + 0.5 * (y[i] + y[i - 1]) * (x[i] - x[i - 1]);
+        }
+        Ok(Table { x, y, cum })
+    }
+
+    pub fn xs(&self) -> &[f64] {
+        &self.x
+    }
+    pub fn ys(&self) -> &[f64] {
+        &self.y
+    }
+    pub fn x_min(&self) -> f64 {
+        self.x[0]
+    }
+    pub fn x_max(&self) -> f64 {
+        *self.x.last().unwrap()
+    }
+
+    /// Index i of the segment [x_i, x_{i+1}] used for x (end segments extrapolate).
+    #[inline]
+    fn seg(&self, x: f64) -> usize {
+        let n = self.x.len();
+        if x <= self.x[1] {
+            return 0;
+        }
+        if x >= self.x[n - 2] {
+            return n - 2;
+        }
+        // partition_point: first knot > x
+        self.x.partition_point(|&k| k <= x) - 1
+    }
+
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        let i = self.seg(x);
+        let t = (x - self.x[i]) / (self.x[i + 1] - self.x[i]);
+        self.y[i] + t * (self.y[i + 1] - self.y[i])
+    }
+
+    #[inline]
+    pub fn slope(&self, x: f64) -> f64 {
+        let i = self.seg(x);
+        (self.y[i + 1] - self.y[i]) / (self.x[i + 1] - self.x[i])
+    }
+
+    /// Exact integral of the interpolant from x[0] to x.
+    pub fn antiderivative(&self, x: f64) -> f64 {
+        let i = self.seg(x);
+        let xi = self.x[i];
+        let yi = self.y[i];
+        let s = self.slope(x);
+        let dx = x - xi;
+        self.cum[i] + yi * dx + 0.5 * s * dx * dx
+    }
+
+    /// Exact integral of the interpolant over [a, b].
+    pub fn integral(&self, a: f64, b: f64) -> f64 {
+        self.antiderivative(b) - self.antiderivative(a)
+    }
+
+    pub fn is_nondecreasing(&self) -> bool {
+        self.y.windows(2).all(|w| w[1] >= w[0])
+    }
+    pub fn is_increasing(&self) -> bool {
+        self.y.windows(2).all(|w| w[1] > w[0])
+    }
+
+    /// Smallest x >= x0 with y(x) >= target, or None when the curve (including the
+    /// extrapolated last segment) never reaches it. Works for curves that are not monotone
+    /// (a softening plateau), which is what a force-controlled return mapping needs.
+    pub fn first_reach(&self, x0: f64, target: f64) -> Option<f64> {
+        let y0 = self.eval(x0);
+        if y0 >= target {
+            return Some(x0);
+        }
+        let n = self.x.len();
+        let mut xa = x0;
+        let mut ya = y0;
+        let mut i = self.seg(x0);
+        loop {
+            let (xb, yb) = if i + 1 < n - 1 { (self.x[i + 1], self.y[i + 1]) } else { (f64::INFINITY, f64::NAN) };
+            if xb.is_infinite() {
+                // last (extrapolated) segment
+                let s = self.slope(self.x[n - 1]);
+                if s > 0.0 {
+                    return Some(xa + (target - ya) / s);
+                }
+                return None;
+            }
+            if yb >= target {
+                return Some(xa + (target - ya) * (xb - xa) / (yb - ya));
+            }
+            xa = xb;
+            ya = yb;
+            i += 1;
+        }
+    }
+
+    /// Inverse of a non-decreasing curve: smallest x with y(x) >= target, extrapolating the end
+    /// segments. For a flat end segment that never reaches the target, returns +inf / -inf.
+    pub fn inverse(&self, target: f64) -> f64 {
+        let n = self.y.len();
+        if target <= self.y[0] {
+            let s = (self.y[1] - self.y[0]) / (self.x[1] - self.x[0]);
+            return if s > 0.0 { self.x[0] + (target - self.y[0]) / s } else if target == self.y[0] { self.x[0] } else { f64::NEG_INFINITY };
+        }
+        if target > self.y[n - 1] {
+            let s = (self.y[n - 1] - self.y[n - 2]) / (self.x[n - 1] - self.x[n - 2]);
+            return if s > 0.0 { self.x[n - 1] + (target - self.y[n - 1]) / s } else { f64::INFINITY };
+        }
+        let j = self.y.partition_point(|&v| v < target); // first y >= target, j >= 1
+        let (x0, x1, y0, y1) = (self.x[j - 1], self.x[j], self.y[j - 1], self.y[j]);
+        if y1 == y0 {
+            x1
+        } else {
+            x0 + (target - y0) * (x1 - x0) / (y1 - y0)
+        }
+    }
+}
+
+/// Force map F(s, v) of a hydraulic buffer: one stroke table per tabulated velocity v_j >= 0
+/// (all on the same stroke grid), bilinear interpolation.
+/// Velocities above the last column are extended by `VelocityExtrapolation`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForceMap {
+    pub strokes: Vec<f64>,
+    pub velocities: Vec<f64>,
+    /// forces[j][i] at velocities[j], strokes[i]
+    pub forces: Vec<Vec<f64>>,
+    pub extrapolation: VelocityExtrapolation,
+}
+
+/// How the map is extended beyond the highest tabulated velocity v_n.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VelocityExtrapolation {
+    /// F(s, v) = F(s, v_n) for v > v_n (saturating; the inverse is unbounded above it).
+    Clamp,
+    /// Linear continuation of the last two velocity columns.
+    Linear,
+    /// Orifice law: the damping part F(s,v) - F(s,0) grows with (v / v_n)^2.
+    Quadratic,
+}
+
+impl ForceMap {
+    pub fn new(strokes: Vec<f64>, velocities: Vec<f64>, forces: Vec<Vec<f64>>, extrapolation: VelocityExtrapolation, path: &str) -> Result<Self> {
+        if strokes.len() < 2 || velocities.len() < 2 {
+            return Err(SimError::invalid(path, "the force map needs at least 2 strokes and 2 velocities"));
+        }
+        if velocities[0] != 0.0 {
+            return Err(SimError::invalid(path, format!("the first velocity must be 0 (the static/return force), got {}", velocities[0])));
+        }
+        for w in strokes.windows(2) {
+            if w[1] <= w[0] {
+                return Err(SimError::invalid(path, "strokes must be strictly increasing"));
+            }
+        }
+        for w in velocities.windows(2) {
+            if w[1] <= w[0] {
+                return Err(SimError::invalid(path, "velocities must be strictly increasing"));
+            }
+        }
+        if forces.len() != velocities.len() {
+            return Err(SimError::invalid(path, format!("{} force rows for {} velocities", forces.len(), velocities.len())));
+        }
+        for (j, row) in forces.iter().enumerate() {
+            if row.len() != strokes.len() {
+                return Err(SimError::invalid(path, format!("force row {j} has {} values for {} strokes", row.len(), strokes.len())));
+            }
+            if row.iter().any(|f| !f.is_finite()) {
+                return Err(SimError::invalid(path, format!("force row {j} has a non-finite value")));
+            }
+            if j > 0 {
+                for i in 0..strokes.len() {
+                    if row[i] <= forces[j - 1][i] {
+                        return Err(SimError::invalid(
+                            path,
+                            format!(
+                                "force must increase with velocity: at stroke {} the force at v = {} ({}) is not above that at v = {} ({})",
+                                strokes[i], velocities[j], row[i], velocities[j - 1], forces[j - 1][i]
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(ForceMap { strokes, velocities, forces, extrapolation })
+    }
+
+    #[inline]
+    fn stroke_weights(&self, s: f64) -> (usize, f64) {
+        let n = self.strokes.len();
+        let s = s.clamp(self.strokes[0], self.strokes[n - 1]);
+        let i = (self.strokes.partition_point(|&k| k <= s)).clamp(1, n - 1) - 1;
+        let t = (s - self.strokes[i]) / (self.strokes[i + 1] - self.strokes[i]);
+        (i, t)
+    }
+
+    #[inline]
+    fn column(&self, j: usize, i: usize, t: f64) -> f64 {
+        let r = &self.forces[j];
+        r[i] + t * (r[i + 1] - r[i])
+    }
+
+    /// Static (zero-velocity) force at stroke s: preload plus return spring.
+    pub fn static_force(&self, s: f64) -> f64 {
+        let (i, t) = self.stroke_weights(s);
+        self.column(0, i, t)
+    }
+
+    /// F(s, v) for v >= 0. Stroke is clamped to the tabulated range.
+    pub fn force(&self, s: f64, v: f64) -> f64 {
+        let (i, t) = self.stroke_weights(s);
+        let m = self.velocities.len();
+        let v = v.max(0.0);
+        if v <= self.velocities[m - 1] {
+            let j = (self.velocities.partition_point(|&k| k <= v)).clamp(1, m - 1) - 1;
+            let u = (v - self.velocities[j]) / (self.velocities[j + 1] - self.velocities[j]);
+            let a = self.column(j, i, t);
+            let b = self.column(j + 1, i, t);
+            return a + u * (b - a);
+        }
+        let vn = self.velocities[m - 1];
+        let fn_ = self.column(m - 1, i, t);
+        match self.extrapolation {
+            VelocityExtrapolation::Clamp => fn_,
+            VelocityExtrapolation::Linear => {
+                let vp = self.velocities[m - 2];
+                let fp = self.column(m - 2, i, t);
+                fn_ + (fn_ - fp) / (vn - vp) * (v - vn)
+            }
+            VelocityExtrapolation::Quadratic => {
+                let f0 = self.column(0, i, t);
+                f0 + (fn_ - f0) * (v / vn) * (v / vn)
+            }
+        }
+    }
+
+    /// Velocity v >= 0 with F(s, v) = f, for f >= static_force(s). Returns +inf when the
+    /// clamped map cannot reach f.
+    pub fn velocity_for_force(&self, s: f64, f: f64) -> f64 {
+        let (i, t) = self.stroke_weights(s);
+        let m = self.velocities.len();
+        let f0 = self.column(0, i, t);
+        if f <= f0 {
+            return 0.0;
+        }
+        let mut prev = f0;
+        for j in 1..m {
+            let fj = self.column(j, i, t);
+            if f <= fj {
+                let (va, vb) = (self.velocities[j - 1], self.velocities[j]);
+                return va + (f - prev) / (fj - prev) * (vb - va);
+            }
+            prev = fj;
+        }
+        let vn = self.velocities[m - 1];
+        let fn_ = prev;
+        match self.extrapolation {
+            VelocityExtrapolation::Clamp => f64::INFINITY,
+            VelocityExtrapolation::Linear => {
+                let fp = self.column(m - 2, i, t);
+                vn + (f - fn_) * (vn - self.velocities[m - 2]) / (fn_ - fp)
+            }
+            VelocityExtrapolation::Quadratic => vn * ((f - f0) / (fn_ - f0)).sqrt(),
+        }
+    }
+
+    /// Exact integral of the static force over [0, s] along the stroke grid.
+    pub fn static_energy(&self, s: f64) -> f64 {
+        let n = self.strokes.len();
+        let s = s.clamp(self.strokes[0], self.strokes[n - 1]);
+        let r = &self.forces[0];
+        let mut e = 0.0;
+        for i in 0..n - 1 {
+            let (a, b) = (self.strokes[i], self.strokes[i + 1]);
+            if s <= a {
+                break;
+            }
+            let hi = s.min(b);
+            let fa = r[i];
+            let fh = r[i] + (r[i + 1] - r[i]) * (hi - a) / (b - a);
+            e += 0.5 * (fa + fh) * (hi - a);
+        }
+        e
+    }
+
+    pub fn max_stroke(&self) -> f64 {
+        *self.strokes.last().unwrap()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t() -> Table {
+        Table::new(vec![0.0, 1.0, 3.0], vec![0.0, 2.0, 3.0], "t").unwrap()
+    }
+
+    #[test]
+    fn eval_interpolates_and_extrapolates() {
+        let t = t();
+        assert_eq!(t.eval(0.5), 1.0);
+        assert_eq!(t.eval(2.0), 2.5);
+        assert_eq!(t.eval(5.0), 4.0); // slope 0.5 beyond the last knot
+        assert_eq!(t.eval(-1.0), -2.0);
+    }
+
+    #[test]
+    fn integral_is_exact_for_the_interpolant() {
+        let t = t();
+        // 0..1: triangle area 1; 1..3: trapezoid (2+3)/2*2 = 5
+        assert!((t.integral(0.0, 3.0) - 6.0).abs() < 1e-14);
+        assert!((t.integral(0.5, 2.0) - (0.75 + 2.25)).abs() < 1e-14);
+        assert!((t.integral(2.0, 0.5) + 3.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn inverse_round_trips() {
+        let t = t();
+        for &x in &[-0.5, 0.0, 0.3, 1.0, 2.2, 4.0] {
+            assert!((t.inverse(t.eval(x)) - x).abs() < 1e-12, "x = {x}");
+        }
+    }
+
+    #[test]
+    fn first_reach_on_softening_curve() {
+        let y = Table::new(vec![0.0, 1.0, 2.0, 3.0], vec![10.0, 8.0, 8.0, 12.0], "y").unwrap();
+        assert_eq!(y.first_reach(0.0, 9.0), Some(0.0));
+        assert!((y.first_reach(0.5, 9.0).unwrap() - 2.25).abs() < 1e-12);
+        assert!((y.first_reach(2.5, 20.0).unwrap() - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rejects_unsorted_x() {
+        let e = Table::new(vec![0.0, 2.0, 1.0], vec![0.0, 1.0, 2.0], "rubber.loading").unwrap_err();
+        assert!(e.to_string().contains("rubber.loading"));
+        assert!(e.to_string().contains("strictly increasing"));
+    }
+
+    #[test]
+    fn force_map_round_trip_and_extrapolation() {
+        let m = ForceMap::new(
+            vec![0.0, 0.1],
+            vec![0.0, 1.0, 2.0],
+            vec![vec![10.0, 20.0], vec![30.0, 40.0], vec![50.0, 80.0]],
+            VelocityExtrapolation::Quadratic,
+            "h",
+        )
+        .unwrap();
+        assert_eq!(m.force(0.05, 0.0), 15.0);
+        assert_eq!(m.force(0.05, 1.5), 0.5 * 35.0 + 0.5 * 65.0);
+        // quadratic beyond v = 2: F0 + (F2 - F0) (v/2)^2
+        assert!((m.force(0.0, 4.0) - (10.0 + 40.0 * 4.0)).abs() < 1e-12);
+        for &v in &[0.3, 1.0, 1.7, 3.0, 6.0] {
+            let f = m.force(0.03, v);
+            assert!((m.velocity_for_force(0.03, f) - v).abs() < 1e-12, "v = {v}");
+        }
+        assert!((m.static_energy(0.1) - 1.5).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,50 @@
+//! Helpers for building small models in tests.
+#![allow(dead_code)]
+use couplersim_core::*;
+
+pub fn el(name: &str, kind: ElementKind) -> NodeSpec {
+    NodeSpec::Element(ElementSpec { name: name.into(), category: Category::Coupler, model: kind })
+}
+
+pub fn car(name: &str, mass: f64, v: f64) -> CarSpec {
+    CarSpec { name: name.into(), train: "A".into(), mass, velocity: v, braked: false, friction: None }
+}
+
+pub fn iface(name: &str, rear: &str, front: &str, assembly: NodeSpec) -> InterfaceSpec {
+    InterfaceSpec { name: name.into(), rear: rear.into(), front: front.into(), assembly }
+}
+
+/// One car running into the wall through `assembly`.
+pub fn into_wall(mass: f64, v: f64, assembly: NodeSpec) -> ModelSpec {
+    ModelSpec {
+        name: "into_wall".into(),
+        gravity: 9.81,
+        cars: vec![car("m", mass, v)],
+        friction: Default::default(),
+        interfaces: vec![iface("wall", "m", WALL, assembly)],
+    }
+}
+
+pub fn rk4(dt: f64, t_end: f64) -> Options {
+    Options { method: Method::Rk4, dt, t_end, output_dt: None, ..Default::default() }
+}
+
+pub fn dopri(rtol: f64, t_end: f64) -> Options {
+    Options { method: Method::Dopri5, rtol, atol: rtol * 1e-3, t_end, output_dt: None, ..Default::default() }
+}
+
+pub fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+/// (time, value) at the sample with the largest value of series `v` (row-major, width w, column k)
+pub fn argmax(r: &SimResult, v: &[f64], w: usize, k: usize) -> (f64, f64) {
+    let mut best = (0.0, f64::NEG_INFINITY);
+    for (i, &t) in r.time.iter().enumerate() {
+        let x = v[i * w + k];
+        if x > best.1 {
+            best = (t, x);
+        }
+    }
+    best
+}
