@@ -21,7 +21,7 @@ pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f6
     }
     let mut x = x0;
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-    let (mut f_lo, mut f_hi) = (f64::NAN, f64::NAN);
+    let (mut f_lo, mut f_hi) = (f64::NAN, f64::NAN); // residuals at the bracket ends
     if f < 0.0 {
         lo = x;
         f_lo = f;
@@ -35,23 +35,16 @@ pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f6
         let mut xn = if df > 0.0 && df.is_finite() { x - f / df } else { f64::NAN };
         let bracketed = lo.is_finite() && hi.is_finite();
         if !(xn.is_finite() && xn > lo && xn < hi) {
-            if bracketed {
-                // regula falsi (Illinois-free: fall back to bisection when one-sided)
-                let xs = lo - f_lo * (hi - lo) / (f_hi - f_lo);
-                xn = if xs.is_finite() && xs > lo && xs < hi { xs } else { 0.5 * (lo + hi) };
+            // Newton left the bracket (a jump or a kink): bisect, or expand until bracketed
+            xn = if bracketed {
+                0.5 * (lo + hi)
             } else if f < 0.0 {
-                xn = x + step;
-                step *= 4.0;
+                x + step
             } else {
-                xn = x - step;
+                x - step
+            };
+            if !bracketed {
                 step *= 4.0;
-            }
-        }
-        // guard against regula-falsi stagnation: bisect if the bracket did not halve
-        if bracketed {
-            let w = hi - lo;
-            if (xn - lo).min(hi - xn) < 0.02 * w {
-                xn = 0.5 * (lo + hi);
             }
         }
         x = xn;

@@ -206,6 +206,87 @@ fn regime_changed(m: &Model, hist: &History, end: &Scratch) -> bool {
     end.modes != hist.modes
 }
 
+/// Make the end-of-step trial the committed history: give the member of a massless chain that
+/// jumped what the chain released, log events, and settle the friction regimes (which may set
+/// a speed to zero). Returns whether the derivative at the new state must be re-evaluated.
+#[allow(clippy::too_many_arguments)]
+fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old: &[f64], y_new: &mut [f64], t_new: f64, events: &mut Vec<Event>) -> bool {
+    let mut recompute = false;
+    for (i, iface) in m.interfaces.iter().enumerate() {
+        if let Some(jl) = end.jump[i] {
+            let w_if = y_new[lay.w_iface + i] - y_old[lay.w_iface + i];
+            let mut w_el = 0.0;
+            for &l in &iface.leaves {
+                w_el += match m.leaves[l].work_index {
+                    Some(q) => y_new[lay.w_rate + q] - y_old[lay.w_rate + q],
+                    None => end.leaves[l].work - hist.leaves[l].work,
+                };
+            }
+            end.leaves[jl].work += w_if - w_el;
+        }
+    }
+    for (l, leaf) in m.leaves.iter().enumerate() {
+        if let Some(q) = leaf.work_index {
+            end.leaves[l].work = y_new[lay.w_rate + q];
+        }
+        let (old, new) = (hist.leaves[l].flags, end.leaves[l].flags);
+        for (bit, kind) in [
+            (flag::TRIGGERED, "tube_triggered"),
+            (flag::BROKEN, "bolt_fractured"),
+            (flag::LIMIT, "stroke_limit_exceeded"),
+            (flag::SOLID, "solid_contact"),
+        ] {
+            if new & bit != 0 && old & bit == 0 {
+                events.push(Event { time_s: t_new, kind: kind.into(), location: leaf.name.clone() });
+            }
+        }
+        if leaf.kind == "gap" {
+            let closed = end.leaves[l].branch == crate::element::branch::CLOSED;
+            let was = hist.leaves[l].branch == crate::element::branch::CLOSED;
+            if closed != was {
+                events.push(Event { time_s: t_new, kind: if closed { "contact" } else { "separation" }.into(), location: leaf.name.clone() });
+            }
+        }
+    }
+    for j in 0..lay.n_cars {
+        let old = hist.modes[j];
+        let mut new = end.modes[j];
+        if let (Mode::Slip(d_old), Mode::Slip(d_new)) = (old, new) {
+            if d_old != d_new {
+                // speed crossed zero: stick if the static limit holds, else slide the other way
+                let car = &m.cars[j];
+                let fr = &m.friction[car.friction.expect("sliding cars are braked")];
+                let limit = fr.static_mu * car.mass * m.gravity;
+                let fc = end.car_accel[j] * car.mass - end.friction_force[j];
+                if fc.abs() <= limit {
+                    let v = y_new[lay.v + j];
+                    // the speed left over from the located crossing is taken by the brake
+                    y_new[lay.w_fric + j] += 0.5 * car.mass * v * v;
+                    y_new[lay.v + j] = 0.0;
+                    new = Mode::Stuck;
+                } else {
+                    new = Mode::Slip(if fc > 0.0 { 1 } else { -1 });
+                }
+                recompute = true;
+            }
+        }
+        if new != old {
+            let kind = match new {
+                Mode::Stuck => "car_stuck",
+                Mode::Slip(_) => "car_sliding",
+                Mode::Free => "car_free",
+            };
+            events.push(Event { time_s: t_new, kind: kind.into(), location: m.cars[j].name.clone() });
+            recompute = true;
+        }
+        end.modes[j] = new;
+    }
+    hist.leaves.copy_from_slice(&end.leaves);
+    hist.node_force.copy_from_slice(&end.node_force);
+    hist.modes.copy_from_slice(&end.modes);
+    recompute
+}
+
 /// Name of the model item that holds state component i.
 fn describe(m: &Model, lay: &Layout, i: usize) -> String {
     if i < lay.v {
@@ -213,17 +294,7 @@ fn describe(m: &Model, lay: &Layout, i: usize) -> String {
     } else if i < lay.s {
         format!("speed of car '{}'", m.cars[i - lay.v].name)
     } else if i < lay.w_rate {
-        let j = i - lay.s;
-        let iface = m
-            .nodes
-            .iter()
-            .enumerate()
-            .find_map(|(_, n)| match n {
-                crate::model::Node::Series { rates, .. } if rates.iter().any(|r| r.1 == j) => Some(()),
-                _ => None,
-            })
-            .map(|_| "a rate element's stroke".to_string());
-        iface.unwrap_or_else(|| "a rate element's stroke".into())
+        format!("stroke state {} of a rate element (hydraulic buffer or damper)", i - lay.s)
     } else if i < lay.w_iface {
         let q = i - lay.w_rate;
         let leaf = m.leaves.iter().find(|l| l.work_index == Some(q)).map(|l| l.name.clone()).unwrap_or_default();
@@ -319,7 +390,9 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end) {
             // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi
             let (mut lo, mut hi) = (0.0, hs);
-            while hi - lo > o.event_tol {
+            // a switch is located to event_tol, or to 1e-4 of the step when that is wider
+            let width = o.event_tol.max(1e-4 * hs);
+            while hi - lo > width {
                 let mid = 0.5 * (lo + hi);
                 st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, mid)?;
                 stats.event_steps += 1;
@@ -343,84 +416,23 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         let t_new = t + hs;
         rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, &mut st.stage)?;
         // ---- commit
-        let mut recompute = located;
-        for (i, iface) in m.interfaces.iter().enumerate() {
-            if let Some(jl) = st.end.jump[i] {
-                // the member that jumped takes what the massless chain released (see docs)
-                let w_if = st.y_new[lay.w_iface + i] - y[lay.w_iface + i];
-                let mut w_el = 0.0;
-                for &l in &iface.leaves {
-                    w_el += match m.leaves[l].work_index {
-                        Some(q) => st.y_new[lay.w_rate + q] - y[lay.w_rate + q],
-                        None => st.end.leaves[l].work - hist.leaves[l].work,
-                    };
-                }
-                st.end.leaves[jl].work += w_if - w_el;
-            }
-        }
-        for (l, leaf) in m.leaves.iter().enumerate() {
-            if let Some(q) = leaf.work_index {
-                st.end.leaves[l].work = st.y_new[lay.w_rate + q];
-            }
-            let (old, new) = (hist.leaves[l].flags, st.end.leaves[l].flags);
-            for (bit, kind) in [
-                (flag::TRIGGERED, "tube_triggered"),
-                (flag::BROKEN, "bolt_fractured"),
-                (flag::LIMIT, "stroke_limit_exceeded"),
-                (flag::SOLID, "solid_contact"),
-            ] {
-                if new & bit != 0 && old & bit == 0 {
-                    events.push(Event { time_s: t_new, kind: kind.into(), location: leaf.name.clone() });
-                }
-            }
-            if leaf.kind == "gap" {
-                let closed = st.end.leaves[l].branch == crate::element::branch::CLOSED;
-                let was = hist.leaves[l].branch == crate::element::branch::CLOSED;
-                if closed != was {
-                    events.push(Event { time_s: t_new, kind: if closed { "contact" } else { "separation" }.into(), location: leaf.name.clone() });
-                }
-            }
-        }
-        for j in 0..lay.n_cars {
-            let old = hist.modes[j];
-            let mut new = st.end.modes[j];
-            if let (Mode::Slip(d_old), Mode::Slip(d_new)) = (old, new) {
-                if d_old != d_new {
-                    // speed crossed zero: stick if the static limit holds, else slide the other way
-                    let car = &m.cars[j];
-                    let fr = &m.friction[car.friction.unwrap()];
-                    let limit = fr.static_mu * car.mass * m.gravity;
-                    let fc = st.end.car_accel[j] * car.mass - st.end.friction_force[j];
-                    if fc.abs() <= limit {
-                        let v = st.y_new[lay.v + j];
-                        // the speed left over from the located crossing is taken by the brake
-                        st.y_new[lay.w_fric + j] += 0.5 * car.mass * v * v;
-                        st.y_new[lay.v + j] = 0.0;
-                        new = Mode::Stuck;
-                    } else {
-                        new = Mode::Slip(if fc > 0.0 { 1 } else { -1 });
-                    }
-                    recompute = true;
-                }
-            }
-            if new != old {
-                let kind = match new {
-                    Mode::Stuck => "car_stuck",
-                    Mode::Slip(_) => "car_sliding",
-                    Mode::Free => "car_free",
-                };
-                events.push(Event { time_s: t_new, kind: kind.into(), location: m.cars[j].name.clone() });
-            }
-            st.end.modes[j] = new;
-        }
-        hist.leaves.copy_from_slice(&st.end.leaves);
-        hist.node_force.copy_from_slice(&st.end.node_force);
-        hist.modes.copy_from_slice(&st.end.modes);
+        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, &mut events) || located;
         t = t_new;
         y.copy_from_slice(&st.y_new);
         if recompute {
-            rhs(m, &lay, &hist, t, &y, &mut f0, &mut st.end)?;
-            st.rhs_evals += 1;
+            // a new regime can move the equilibrium of a massless chain at the same state (a
+            // tube that has just triggered drops to its plateau): settle it at this instant
+            for _ in 0..4 {
+                rhs(m, &lay, &hist, t, &y, &mut f0, &mut st.end)?;
+                st.rhs_evals += 1;
+                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end);
+                if !moved {
+                    break;
+                }
+                st.y_new.copy_from_slice(&y);
+                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t, &mut events);
+                y.copy_from_slice(&st.y_new);
+            }
         } else {
             f0.copy_from_slice(&st.f_new);
         }

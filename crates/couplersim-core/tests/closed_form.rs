@@ -1,32 +1,188 @@
-//! Closed-form verification cases (issue: engine verification list).
+//! Closed-form verification cases of the engine: each compares a simulation with an exact
+//! answer, for both solvers, and checks the energy balance.
 mod common;
 use common::*;
 use couplersim_core::*;
 use std::f64::consts::PI;
 
-/// Mass m at v0 into a wall through a linear spring k: contact lasts half a period,
-/// peak force v0·sqrt(k m), rebound speed −v0.
+fn both(t_end: f64) -> [Options; 2] {
+    [rk4(1e-4, t_end), dopri(1e-8, t_end)]
+}
+
+/// Mass m at v0 into a wall through a linear contact spring k: contact lasts half a period
+/// π·sqrt(m/k), the peak force is v0·sqrt(k·m) and the car rebounds at −v0.
 #[test]
 fn mass_into_wall_through_linear_spring() {
     let (m, k, v0) = (20_000.0, 2.0e7, 2.0);
-    let gap = 0.01;
-    let spec = into_wall(m, v0, el("spring", ElementKind::Gap { gap: -0.0, k }));
-    let _ = gap;
-    for opts in [rk4(1e-4, 0.2), dopri(1e-8, 0.2)] {
+    let spec = into_wall(m, v0, el("spring", ElementKind::Gap { gap: 0.0, k }));
+    for opts in both(0.2) {
         let r = run(&spec, &opts).unwrap();
-        let w = 1.0;
-        let omega = (k / m).sqrt();
-        let (_, fmax) = argmax(&r, &r.iface_force, 1, 0);
         let s = r.summary();
         let peak = s.interfaces[0].peak_force_n;
         let expect = v0 * (k * m).sqrt();
+        // peaks are read at step ends: the adaptive steps may straddle the true maximum
         assert!(rel(peak, expect) < 1e-4, "{:?}: peak {peak} vs {expect}", opts.method);
-        assert!(rel(fmax, expect) < 1e-3);
-        // contact time from the separation event
         let sep = r.events.iter().find(|e| e.kind == "separation").expect("separation event");
-        let tc = PI / omega;
-        assert!(rel(sep.time_s, tc) < 1e-4 * w, "{:?}: contact time {} vs {}", opts.method, sep.time_s, tc);
-        assert!(rel(-s.cars[0].final_speed_mps, v0) < 1e-5, "rebound speed {}", s.cars[0].final_speed_mps);
-        assert!(s.balance_error.abs() < 1e-6, "balance {}", s.balance_error);
+        let tc = PI * (m / k).sqrt();
+        assert!((sep.time_s - tc).abs() < 2e-7, "{:?}: contact time {} vs {}", opts.method, sep.time_s, tc);
+        assert!(rel(-s.cars[0].final_speed_mps, v0) < 1e-6, "rebound speed {}", s.cars[0].final_speed_mps);
+        assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+    }
+}
+
+/// Rigid-plastic crush at force F: the car stops after m·v0/F, having crushed KE/F (plus the
+/// tiny elastic part F/(2k) of the regularisation).
+#[test]
+fn rigid_plastic_crush_stroke_and_stop_time() {
+    let (m, v0, f, k) = (20_000.0, 3.0, 500e3, 1e10);
+    let spec = into_wall(m, v0, el("crush", ElementKind::Crush { force: f, k }));
+    for opts in both(0.3) {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        let ke = 0.5 * m * v0 * v0;
+        let stroke = s.elements[0].max_deflection_m;
+        assert!(rel(stroke, ke / f + f / (2.0 * k)) < 1e-6, "{:?}: stroke {stroke} vs {}, dissipated {}, events {:?}", opts.method, ke / f + f / (2.0 * k), s.elements[0].dissipated_j, r.events);
+        assert!(rel(stroke, ke / f) < 5e-3);
+        // time to stop: first sample where the speed crosses zero
+        let t_stop = r.time.iter().zip(&r.car_v).find(|(_, &v)| v <= 0.0).map(|(t, _)| *t).unwrap();
+        assert!(rel(t_stop, m * v0 / f) < 5e-3, "{:?}: stop at {t_stop}", opts.method);
+        // all but the elastic energy F²/2k given back on rebound is dissipated
+        assert!(rel(s.elements[0].dissipated_j, ke - f * f / (2.0 * k)) < 1e-6, "{}", s.elements[0].dissipated_j);
+        assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+    }
+}
+
+/// Two free masses with a constant-force element between them end at the common velocity
+/// m1·v0/(m1+m2) and absorb ½·μ·v0² with μ = m1·m2/(m1+m2).
+#[test]
+fn two_masses_constant_force_element() {
+    let (m1, m2, v0, f) = (30_000.0, 50_000.0, 4.0, 400e3);
+    let spec = ModelSpec {
+        name: "two".into(),
+        gravity: 9.81,
+        cars: vec![car("a", m1, v0), car("b", m2, 0.0)],
+        friction: Default::default(),
+        interfaces: vec![iface("ab", "a", "b", el("crush", ElementKind::Crush { force: f, k: 1e11 }))],
+    };
+    let mu = m1 * m2 / (m1 + m2);
+    for opts in both(0.5) {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        let vc = m1 * v0 / (m1 + m2);
+        for c in &s.cars {
+            assert!((c.final_speed_mps - vc).abs() < 5e-3 * vc, "{:?}: {} at {}", opts.method, c.name, c.final_speed_mps);
+        }
+        let absorbed = 0.5 * mu * v0 * v0;
+        assert!(rel(s.elements[0].dissipated_j, absorbed) < 1e-4, "absorbed {}", s.elements[0].dissipated_j);
+        assert!(s.max_abs_balance_error < 1e-6);
+    }
+}
+
+/// A linear damper stops a mass after a stroke m·v0/c (exponential approach).
+#[test]
+fn linear_damper_final_stroke() {
+    let (m, v0, c) = (10_000.0, 2.0, 2e5);
+    let spec = into_wall(m, v0, el("damper", ElementKind::LinearDamper { c }));
+    let tau = m / c;
+    for opts in both(12.0 * tau) {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        let x = s.cars[0].final_displacement_m;
+        let exact = m * v0 / c * (1.0 - (-12.0f64).exp());
+        assert!(rel(x, exact) < 1e-6, "{:?}: stroke {x} vs {exact}", opts.method);
+        assert!(rel(x, m * v0 / c) < 5e-3);
+        assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+    }
+}
+
+/// A braked car slides to rest after v0²/(2μg) and then stays at rest: one stick event, no
+/// chatter.
+#[test]
+fn braked_car_slides_to_rest() {
+    let (m, v0, mu, g) = (40_000.0, 5.0, 0.15, 9.81);
+    let mut c = car("c", m, v0);
+    c.braked = true;
+    c.friction = Some("brake".into());
+    let spec = ModelSpec { name: "slide".into(), gravity: g, cars: vec![c], friction: friction_const(mu), interfaces: vec![] };
+    for mut opts in both(5.0) {
+        opts.output_dt = Some(0.01);
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        let dist = v0 * v0 / (2.0 * mu * g);
+        assert!(rel(s.cars[0].final_displacement_m, dist) < 1e-6, "{:?}: {}", opts.method, s.cars[0].final_displacement_m);
+        assert_eq!(s.cars[0].final_speed_mps, 0.0);
+        let sticks: Vec<_> = r.events.iter().filter(|e| e.kind == "car_stuck").collect();
+        assert_eq!(sticks.len(), 1, "events {:?}", r.events);
+        assert!((sticks[0].time_s - v0 / (mu * g)).abs() < 1e-6);
+        // at rest from then on, exactly
+        for (t, v) in r.time.iter().zip(&r.car_v) {
+            if *t > sticks[0].time_s {
+                assert_eq!(*v, 0.0);
+            }
+        }
+        assert!(s.max_abs_balance_error < 1e-6);
+    }
+}
+
+/// Exact solution of a free–free chain of N equal masses m and springs k, first mass at v0:
+/// modes ω_j = 2·sqrt(k/m)·sin(jπ/2N), shapes φ_j(n) = cos(jπ(n+½)/N).
+fn chain_exact_speed(n: usize, m: f64, k: f64, v0: f64, t: f64, i: usize) -> f64 {
+    let mut v = 0.0;
+    for j in 0..n {
+        let phi = |q: usize| (j as f64 * PI * (q as f64 + 0.5) / n as f64).cos();
+        let norm: f64 = (0..n).map(|q| phi(q).powi(2)).sum();
+        let a = phi(0) * v0 / norm;
+        let w = 2.0 * (k / m).sqrt() * (j as f64 * PI / (2.0 * n as f64)).sin();
+        v += a * phi(i) * (w * t).cos();
+    }
+    v
+}
+
+fn chain(n: usize, m: f64, k: f64, v0: f64) -> ModelSpec {
+    let cars = (0..n).map(|i| car(&format!("c{i}"), m, if i == 0 { v0 } else { 0.0 })).collect();
+    // car 0 is at the rear and runs forward into the others
+    let interfaces = (0..n - 1).map(|i| iface(&format!("i{i}"), &format!("c{i}"), &format!("c{}", i + 1), el("k", ElementKind::LinearSpring { k }))).collect();
+    ModelSpec { name: "chain".into(), gravity: 9.81, cars, friction: Default::default(), interfaces }
+}
+
+/// Largest speed error against the modal solution (relative to v0) and the largest balance error.
+fn chain_error(opts: &Options) -> (f64, f64) {
+    let (n, m, k, v0) = (5, 1000.0, 1e6, 1.0);
+    let r = run(&chain(n, m, k, v0), opts).unwrap();
+    let mut worst: f64 = 0.0;
+    for (s, &t) in r.time.iter().enumerate() {
+        for i in 0..n {
+            worst = worst.max((r.car_v[s * n + i] - chain_exact_speed(n, m, k, v0, t, i)).abs());
+        }
+    }
+    (worst / v0, r.summary().max_abs_balance_error)
+}
+
+#[test]
+fn chain_of_masses_matches_modal_solution() {
+    let mut o = rk4(1e-4, 0.5);
+    o.output_dt = Some(0.01);
+    let (e, b) = chain_error(&o);
+    assert!(e < 1e-7 && b < 1e-6, "rk4: speed error {e}, balance {b}");
+    let mut o = dopri(1e-9, 0.5);
+    o.output_dt = Some(0.01);
+    let (e, b) = chain_error(&o);
+    assert!(e < 1e-6 && b < 1e-6, "dopri5: speed error {e}, balance {b}");
+}
+
+/// RK4 is fourth order: halving the step divides the error by about 16.
+#[test]
+fn rk4_converges_with_fourth_order() {
+    let errs: Vec<f64> = [4e-3, 2e-3, 1e-3]
+        .iter()
+        .map(|&dt| {
+            let mut o = rk4(dt, 0.4);
+            o.output_dt = Some(0.02);
+            chain_error(&o).0
+        })
+        .collect();
+    for w in errs.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!((3.7..4.4).contains(&order), "observed order {order} from errors {errs:?}");
     }
 }

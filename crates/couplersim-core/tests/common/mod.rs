@@ -48,3 +48,24 @@ pub fn argmax(r: &SimResult, v: &[f64], w: usize, k: usize) -> (f64, f64) {
     }
     best
 }
+
+/// A rubber buffer with a 100 mm stroke: loading to 1000 kN, unloading at about 30 % of it.
+pub fn rubber(name: &str) -> NodeSpec {
+    let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
+    let load: Vec<f64> = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
+    let unload: Vec<f64> = load.iter().map(|f| 0.3 * f).collect();
+    el(name, ElementKind::RubberBuffer { deflection: d, loading: load, unloading: unload, k_eq: 2e8, k_solid: 5e9, k_tension: 5e8 })
+}
+
+pub fn tube(name: &str, trigger: f64, plateau: f64, stroke: f64) -> NodeSpec {
+    el(
+        name,
+        ElementKind::DeformationTube { k: 2e9, trigger_force: trigger, plateau_stroke: vec![0.0, stroke], plateau_force: vec![plateau, plateau] },
+    )
+}
+
+pub fn friction_const(mu: f64) -> std::collections::BTreeMap<String, FrictionSpec> {
+    let mut f = std::collections::BTreeMap::new();
+    f.insert("brake".to_string(), FrictionSpec { speed: vec![0.0, 100.0], mu: vec![mu, mu], static_mu: None });
+    f
+}

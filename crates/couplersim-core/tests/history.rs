@@ -1,0 +1,92 @@
+//! History-dependent elements inside the integrator: the solvers agree on hysteretic cases,
+//! the massless series equilibrium equals the limit of small joint masses, and the energy
+//! balance closes on train-like cases.
+mod common;
+use common::*;
+use couplersim_core::*;
+
+/// 20 t into a rig wall through the rubber buffer at 1.5 m/s (not solid): RK4 and the adaptive
+/// solver agree on peak force, maximum stroke and rebound energy.
+#[test]
+fn adaptive_and_fixed_agree_on_hysteretic_case() {
+    let spec = into_wall(20_000.0, 1.5, rubber("rubber"));
+    let a = run(&spec, &rk4(5e-5, 0.4)).unwrap();
+    let b = run(&spec, &dopri(1e-7, 0.4)).unwrap();
+    let (sa, sb) = (a.summary(), b.summary());
+    assert!(rel(sa.interfaces[0].peak_force_n, sb.interfaces[0].peak_force_n) < 1e-3, "{} vs {}", sa.interfaces[0].peak_force_n, sb.interfaces[0].peak_force_n);
+    assert!(rel(sa.elements[0].max_deflection_m, sb.elements[0].max_deflection_m) < 1e-4);
+    assert!(rel(sa.final_kinetic_j, sb.final_kinetic_j) < 1e-3, "{} vs {}", sa.final_kinetic_j, sb.final_kinetic_j);
+    // the rubber gives back only part of the energy: hysteresis dissipates the rest
+    assert!(sa.final_kinetic_j < 0.6 * sa.initial_energy_j && sa.final_kinetic_j > 0.05 * sa.initial_energy_j);
+    for s in [sa, sb] {
+        assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+    }
+}
+
+/// Results converge as the RK4 step shrinks (hysteretic case).
+#[test]
+fn rk4_converges_on_hysteretic_case() {
+    let spec = into_wall(20_000.0, 1.5, rubber("rubber"));
+    let peak = |dt: f64| run(&spec, &rk4(dt, 0.4)).unwrap().summary().final_kinetic_j;
+    let (p1, p2, p3) = (peak(4e-4), peak(2e-4), peak(1e-4));
+    assert!((p2 - p3).abs() < (p1 - p2).abs() + 1e-9 * p3, "{p1} {p2} {p3}");
+    assert!(rel(p2, p3) < 1e-3);
+}
+
+/// The intermediate coupler as a massless series (rubber + tube) equals the limit of a small
+/// joint mass between them: halving the joint mass changes the peak force by < 1 %.
+#[test]
+fn massless_joint_is_the_small_mass_limit() {
+    let (m, v0) = (20_500.0, 14.7 / 3.6);
+    let massless = into_wall(m, v0, NodeSpec::Series(vec![rubber("rubber"), tube("tube", 900e3, 800e3, 0.4)]));
+    let with_joint = |mj: f64| ModelSpec {
+        name: "joint".into(),
+        gravity: 9.81,
+        cars: vec![car("m", m, v0), car("joint", mj, v0)],
+        friction: Default::default(),
+        interfaces: vec![iface("rubber", "m", "joint", rubber("rubber")), iface("tube", "joint", WALL, tube("tube", 900e3, 800e3, 0.4))],
+    };
+    let opts = dopri(1e-8, 0.4);
+    let r0 = run(&massless, &opts).unwrap();
+    let f0 = r0.summary().interfaces[0].peak_force_n;
+    let peaks: Vec<f64> = [40.0, 20.0].iter().map(|&mj| run(&with_joint(mj), &opts).unwrap().summary().interfaces[1].peak_force_n).collect();
+    assert!(rel(peaks[0], peaks[1]) < 0.01, "halving the joint mass: {peaks:?}");
+    assert!(rel(peaks[1], f0) < 0.01, "massless {f0} vs 20 kg joint {}", peaks[1]);
+    assert!(r0.summary().max_abs_balance_error < 1e-6);
+}
+
+/// Five cars into five standing braked cars: balance < 1e-4 with both solvers, and the two
+/// agree on the energy split.
+#[test]
+fn train_into_standing_train_balance_closes() {
+    let mut cars = Vec::new();
+    for i in 0..5 {
+        cars.push(CarSpec { name: format!("A{i}"), train: "A".into(), mass: 45_000.0, velocity: 15.0 / 3.6, braked: false, friction: None });
+    }
+    for i in 0..5 {
+        cars.push(CarSpec { name: format!("B{i}"), train: "B".into(), mass: 45_000.0, velocity: 0.0, braked: true, friction: Some("brake".into()) });
+    }
+    let mut interfaces = Vec::new();
+    let coupler = || NodeSpec::Series(vec![rubber("rubber"), tube("tube", 900e3, 800e3, 0.3)]);
+    for i in 0..4 {
+        interfaces.push(iface(&format!("A{i}-A{}", i + 1), &format!("A{i}"), &format!("A{}", i + 1), coupler()));
+        interfaces.push(iface(&format!("B{i}-B{}", i + 1), &format!("B{i}"), &format!("B{}", i + 1), coupler()));
+    }
+    interfaces.push(iface(
+        "A4-B0",
+        "A4",
+        "B0",
+        NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k: 5e9 }), rubber("rubber_a"), rubber("rubber_b")]),
+    ));
+    let spec = ModelSpec { name: "5+5".into(), gravity: 9.81, cars, friction: friction_const(0.15), interfaces };
+    let a = run(&spec, &rk4(1e-4, 2.0)).unwrap();
+    let b = run(&spec, &dopri(1e-7, 2.0)).unwrap();
+    for r in [&a, &b] {
+        let s = r.summary();
+        assert!(s.max_abs_balance_error < 1e-4, "{}: balance {}", r.stats.method, s.max_abs_balance_error);
+        assert!(s.friction_j > 0.0 && s.absorbed_couplers_j > 0.0);
+    }
+    let (sa, sb) = (a.summary(), b.summary());
+    assert!(rel(sa.absorbed_couplers_j, sb.absorbed_couplers_j) < 5e-3, "{} vs {}", sa.absorbed_couplers_j, sb.absorbed_couplers_j);
+    assert!(rel(sa.friction_j, sb.friction_j) < 5e-3, "{} vs {}", sa.friction_j, sb.friction_j);
+}
