@@ -229,8 +229,6 @@ impl<'a> Eval<'a> {
             return Err(e);
         }
         if !root.converged {
-            eprintln!("DEBUG series no conv: target {target} guess {guess} root {root:?}");
-            for k in [root.lo, root.hi, root.x] { let mut tot=0.0; for &st in statics { let (d,c)=self.deflection(st,k).unwrap(); eprintln!("  F={k} child {st} d={d} c={c}"); tot+=d;} eprintln!("  sum {tot}"); }
             return Err(self.fail());
         }
         Ok(root.x)

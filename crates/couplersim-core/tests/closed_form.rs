@@ -186,3 +186,65 @@ fn rk4_converges_with_fourth_order() {
         assert!((3.7..4.4).contains(&order), "observed order {order} from errors {errs:?}");
     }
 }
+
+/// Shear bolts in series with a spring k: the force k_s·x follows the sine of the series
+/// oscillator; the bolt breaks when it reaches F_s, at t = asin(F_s / (v0·sqrt(k m)))/ω, and
+/// the car then runs on freely at the speed it has left.
+#[test]
+fn shear_bolt_fracture_time_and_release() {
+    let (m, v0, k, fs) = (20_000.0, 2.0, 5e7, 1.5e6);
+    let kb = 1e11;
+    let ks = 1.0 / (1.0 / k + 1.0 / kb);
+    let spec = into_wall(
+        m,
+        v0,
+        NodeSpec::Series(vec![
+            el("contact", ElementKind::Gap { gap: 0.0, k }),
+            el("bolt", ElementKind::ShearBolt { k: kb, shear_force: fs, free_travel: None, k_end: 1e9 }),
+        ]),
+    );
+    for opts in both(0.1) {
+        let r = run(&spec, &opts).unwrap();
+        let ev = r.events.iter().find(|e| e.kind == "bolt_fractured").expect("fracture event");
+        assert_eq!(ev.location, "wall/bolt");
+        let w = (ks / m).sqrt();
+        let tf = (fs / (v0 * (ks * m).sqrt())).asin() / w;
+        assert!((ev.time_s - tf).abs() < 1e-6, "{:?}: fracture at {} vs {tf}", opts.method, ev.time_s);
+        let s = r.summary();
+        // after the fracture nothing holds the car: it keeps the speed it had, sqrt(v0² − F_s²/(k_s m))
+        let v_after = (v0 * v0 - fs * fs / (ks * m)).sqrt();
+        assert!(rel(s.cars[0].final_speed_mps, v_after) < 1e-4, "{} vs {v_after}", s.cars[0].final_speed_mps);
+        assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+    }
+}
+
+/// A hydraulic buffer with preload F0 and force F0 + c·v (through a stiff contact): the car
+/// obeys m·v' = −(F0 + c·v) and stops after t_s = (m/c)·ln(1 + c·v0/F0), having stroked
+/// x(t_s) with x(t) = (m/c)(v0 + F0/c)(1 − e^{−ct/m}) − F0·t/c.
+#[test]
+fn hydraulic_buffer_with_breakaway_matches_ode_solution() {
+    let (m, v0, f0, c) = (81_100.0, 2.0 / 3.6 * 2.0, 100e3, 4e5);
+    let hyd = ElementKind::HydraulicBuffer {
+        stroke: vec![0.0, 0.5],
+        velocity: vec![0.0, 1.0, 2.0],
+        force: vec![vec![f0, f0], vec![f0 + c, f0 + c], vec![f0 + 2.0 * c, f0 + 2.0 * c]],
+        return_damping: 1e5,
+        extrapolation: couplersim_core::element::Extrapolation::Linear,
+    };
+    let k = 1e10;
+    let spec = into_wall(m, v0, NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k }), el("hydraulic", hyd)]));
+    let ts = m / c * (1.0 + c * v0 / f0).ln();
+    // x(t) = (m/c)(v0 + F0/c)(1 − e^{−ct/m}) − F0 t / c
+    let stroke = m / c * (v0 + f0 / c) * (1.0 - (-c * ts / m).exp()) - f0 * ts / c;
+    for opts in [rk4(1e-5, 0.5), dopri(1e-8, 0.5)] {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        let hyd = s.elements.iter().find(|e| e.kind == "hydraulic_buffer").unwrap();
+        assert!(rel(hyd.max_deflection_m, stroke) < 5e-3, "{:?}: stroke {} vs {stroke}", opts.method, hyd.max_deflection_m);
+        // the gas spring (static row F0) pushes the car back out; the return damping takes part
+        // of the F0·stroke it stored
+        let ke_back = 0.5 * m * s.cars[0].final_speed_mps.powi(2);
+        assert!(s.cars[0].final_speed_mps < 0.0 && ke_back < f0 * stroke, "rebound {ke_back} J");
+        assert!(s.max_abs_balance_error < 1e-4, "balance {}", s.max_abs_balance_error);
+    }
+}
