@@ -264,7 +264,7 @@ impl Model {
                     return Ok(None);
                 }
                 car_index.get(name).copied().map(Some).ok_or_else(|| {
-                    let hint = close_matches(name, spec.cars.iter().map(|c| c.name.as_str()));
+                    let hint = close_matches(name, spec.cars.iter().map(|c| c.name.as_str()).chain(std::iter::once(WALL)));
                     SimError::invalid(format!("{path}.{key}"), format!("unknown car '{name}' (or 'wall'){}", did_you_mean(&hint)))
                 })
             };
