@@ -126,8 +126,9 @@ pub enum ElementKind {
     /// Quadratic (orifice) damper F = c·v·|v|.
     QuadraticDamper { c: f64 },
     /// Rubber buffer, paper eq. (2). `loading`/`unloading`: force (N) over deflection (m) from 0
-    /// to the stroke; `k_eq`: slope of the neutral line between them; beyond the stroke the
-    /// buffer is solid with `k_solid`; in tension (δ < 0) it is a spring `k_tension`.
+    /// to the stroke; `k_eq`: slope of the neutral line between them, from the last reversal (at
+    /// least as steep as every segment of both curves); beyond the stroke the buffer is solid
+    /// with `k_solid`; in tension (δ < 0) it is a spring `k_tension`.
     RubberBuffer {
         deflection: Vec<f64>,
         loading: Vec<f64>,
@@ -212,6 +213,40 @@ fn positive(path: &str, key: &str, v: f64) -> Result<f64> {
     }
 }
 
+/// `path.key` must be a grid of at least 2 finite, strictly increasing values.
+fn grid(path: &str, key: &str, xs: &[f64]) -> Result<()> {
+    if xs.len() < 2 {
+        return Err(SimError::invalid(format!("{path}.{key}"), format!("a curve needs at least 2 points, got {}", xs.len())));
+    }
+    for (i, x) in xs.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(SimError::invalid(format!("{path}.{key}[{i}]"), format!("must be finite, got {x}")));
+        }
+    }
+    for i in 1..xs.len() {
+        if xs[i] <= xs[i - 1] {
+            return Err(SimError::invalid(
+                format!("{path}.{key}[{i}]"),
+                format!("must increase strictly, but {key}[{i}] = {} does not exceed {key}[{}] = {}", xs[i], i - 1, xs[i - 1]),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `path.key` must hold one finite value per point of the grid `grid_key` (`n` points).
+fn values(path: &str, key: &str, ys: &[f64], grid_key: &str, n: usize) -> Result<()> {
+    if ys.len() != n {
+        return Err(SimError::invalid(format!("{path}.{key}"), format!("has {} values for the {n} points of {grid_key}", ys.len())));
+    }
+    for (i, y) in ys.iter().enumerate() {
+        if !y.is_finite() {
+            return Err(SimError::invalid(format!("{path}.{key}[{i}]"), format!("must be finite, got {y}")));
+        }
+    }
+    Ok(())
+}
+
 impl ElementKind {
     /// Short kind name used in results ("rubber_buffer", ...).
     pub fn name(&self) -> &'static str {
@@ -243,16 +278,39 @@ impl ElementKind {
             ElementKind::LinearDamper { c } => Element::LinearDamper { c: positive(path, "c", *c)? },
             ElementKind::QuadraticDamper { c } => Element::QuadraticDamper { c: positive(path, "c", *c)? },
             ElementKind::RubberBuffer { deflection, loading, unloading, k_eq, k_solid, k_tension } => {
+                grid(path, "deflection", deflection)?;
+                values(path, "loading", loading, "deflection", deflection.len())?;
+                values(path, "unloading", unloading, "deflection", deflection.len())?;
+                if deflection[0] != 0.0 {
+                    return Err(SimError::invalid(format!("{path}.deflection[0]"), format!("must start at 0, got {}", deflection[0])));
+                }
                 let load = Table::new(deflection.clone(), loading.clone(), &format!("{path}.loading"))?;
                 let unload = Table::new(deflection.clone(), unloading.clone(), &format!("{path}.unloading"))?;
-                if deflection[0] != 0.0 {
-                    return Err(SimError::invalid(format!("{path}.deflection"), format!("must start at 0, got {}", deflection[0])));
-                }
-                if !load.is_increasing() {
-                    return Err(SimError::invalid(format!("{path}.loading"), "the loading curve must increase strictly with deflection"));
-                }
-                if !unload.is_nondecreasing() {
-                    return Err(SimError::invalid(format!("{path}.unloading"), "the unloading curve must not decrease with deflection"));
+                for i in 1..loading.len() {
+                    if loading[i] <= loading[i - 1] {
+                        return Err(SimError::invalid(
+                            format!("{path}.loading[{i}]"),
+                            format!(
+                                "the loading curve must increase strictly with deflection, but {} N at {} m does not exceed {} N at {} m",
+                                loading[i],
+                                deflection[i],
+                                loading[i - 1],
+                                deflection[i - 1]
+                            ),
+                        ));
+                    }
+                    if unloading[i] < unloading[i - 1] {
+                        return Err(SimError::invalid(
+                            format!("{path}.unloading[{i}]"),
+                            format!(
+                                "the unloading curve must not decrease with deflection, but {} N at {} m is below {} N at {} m",
+                                unloading[i],
+                                deflection[i],
+                                unloading[i - 1],
+                                deflection[i - 1]
+                            ),
+                        ));
+                    }
                 }
                 for (i, (&l, &u)) in loading.iter().zip(unloading).enumerate() {
                     if u > l {
@@ -265,18 +323,47 @@ impl ElementKind {
                         return Err(SimError::invalid(format!("{path}.unloading[{i}]"), format!("must not be negative, got {u}")));
                     }
                 }
+                let k_eq = positive(path, "k_eq", *k_eq)?;
+                // eq. (2) joins the curves by a line of slope K_eq, the (stiff) equivalent vehicle
+                // stiffness. A line less steep than a curve segment cannot leave that curve towards
+                // the other one: the force would have to run along the curve on reversal, and some
+                // closed load cycles would then give out more energy than they take in.
+                let (mut s_max, mut at) = (0.0, (0, "loading"));
+                for i in 0..deflection.len() - 1 {
+                    let dx = deflection[i + 1] - deflection[i];
+                    for (name, ys) in [("loading", loading), ("unloading", unloading)] {
+                        let sl = (ys[i + 1] - ys[i]) / dx;
+                        if sl > s_max {
+                            (s_max, at) = (sl, (i, name));
+                        }
+                    }
+                }
+                if k_eq < s_max * (1.0 - 1e-12) {
+                    let (i, name) = at;
+                    return Err(SimError::invalid(
+                        format!("{path}.k_eq"),
+                        format!(
+                            "the neutral line (k_eq = {k_eq:.4e} N/m) must be at least as steep as the curves it joins, but the {name} \
+                             curve rises at {s_max:.4e} N/m between {} m and {} m; raise k_eq to at least {s_max:.4e} N/m",
+                            deflection[i],
+                            deflection[i + 1]
+                        ),
+                    ));
+                }
                 Element::Rubber(Rubber {
                     stroke: load.x_max(),
                     load,
                     unload,
-                    k_eq: positive(path, "k_eq", *k_eq)?,
+                    k_eq,
                     k_solid: positive(path, "k_solid", *k_solid)?,
                     k_t: positive(path, "k_tension", *k_tension)?,
                 })
             }
             ElementKind::HydraulicBuffer { stroke, velocity, force, return_damping, extrapolation } => {
+                grid(path, "stroke", stroke)?;
+                grid(path, "velocity", velocity)?;
                 if stroke[0] != 0.0 {
-                    return Err(SimError::invalid(format!("{path}.stroke"), format!("must start at 0, got {}", stroke[0])));
+                    return Err(SimError::invalid(format!("{path}.stroke[0]"), format!("must start at 0, got {}", stroke[0])));
                 }
                 let ex = match extrapolation {
                     Extrapolation::Clamp => VelocityExtrapolation::Clamp,
@@ -290,12 +377,14 @@ impl ElementKind {
                 Element::Hydraulic { map, c_ret: positive(path, "return_damping", *return_damping)? }
             }
             ElementKind::DeformationTube { k, trigger_force, plateau_stroke, plateau_force } => {
+                grid(path, "plateau_stroke", plateau_stroke)?;
+                values(path, "plateau_force", plateau_force, "plateau_stroke", plateau_stroke.len())?;
                 let plateau = Table::new(plateau_stroke.clone(), plateau_force.clone(), &format!("{path}.plateau"))?;
                 if plateau_stroke[0] != 0.0 {
-                    return Err(SimError::invalid(format!("{path}.plateau_stroke"), format!("must start at 0, got {}", plateau_stroke[0])));
+                    return Err(SimError::invalid(format!("{path}.plateau_stroke[0]"), format!("must start at 0, got {}", plateau_stroke[0])));
                 }
-                if plateau_force.iter().any(|&f| f <= 0.0) {
-                    return Err(SimError::invalid(format!("{path}.plateau_force"), "plateau forces must be positive"));
+                if let Some(i) = plateau_force.iter().position(|&f| f <= 0.0) {
+                    return Err(SimError::invalid(format!("{path}.plateau_force[{i}]"), format!("plateau forces must be positive, got {}", plateau_force[i])));
                 }
                 let trigger = positive(path, "trigger_force", *trigger_force)?;
                 if trigger < plateau.eval(0.0) {
@@ -315,9 +404,14 @@ impl ElementKind {
                 Element::Bolt { k: positive(path, "k", *k)?, fs: positive(path, "shear_force", *shear_force)?, travel: *free_travel, k_end: positive(path, "k_end", *k_end)? }
             }
             ElementKind::CarBody { crush, force } => {
+                grid(path, "crush", crush)?;
+                values(path, "force", force, "crush", crush.len())?;
                 let curve = Table::new(crush.clone(), force.clone(), &format!("{path}.collapse"))?;
                 if crush[0] != 0.0 || force[0] != 0.0 {
-                    return Err(SimError::invalid(format!("{path}.collapse"), "the collapse curve must start at (0 m, 0 N)"));
+                    return Err(SimError::invalid(
+                        format!("{path}.{}", if crush[0] != 0.0 { "crush[0]" } else { "force[0]" }),
+                        format!("the collapse curve must start at (0 m, 0 N), got ({} m, {} N)", crush[0], force[0]),
+                    ));
                 }
                 let xs = curve.xs();
                 let ys = curve.ys();
@@ -329,7 +423,7 @@ impl ElementKind {
                     let s = (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]);
                     if s > k_el * (1.0 + 1e-12) {
                         return Err(SimError::invalid(
-                            format!("{path}.collapse[{}]", i + 1),
+                            format!("{path}.force[{}]", i + 1),
                             format!("segment slope {s:.4e} N/m exceeds the elastic stiffness {k_el:.4e} N/m of the first segment"),
                         ));
                     }
@@ -403,9 +497,13 @@ impl Element {
                     // return mapping: first p >= p_c with k (d - p) <= Y(p)
                     let p = first_line_crossing(plateau, c.p, d, *k).unwrap_or(*stroke).min(*stroke);
                     if !triggered {
-                        let y0 = plateau.eval(0.0);
-                        let p_jump = (trigger - y0) / k;
-                        snap = 0.5 * (trigger * trigger - y0 * y0) / k - plateau.integral(0.0, p_jump.min(p));
+                        // at the trigger deflection T/k the tube snaps, at fixed deflection, to
+                        // the first plastic stroke p_j where the elastic line meets the plateau
+                        // (or to the end of the stroke); the elastic energy released there beyond
+                        // the plastic work ∫_0^p_j Y dp is dissipated as well
+                        let p_j = first_line_crossing(plateau, 0.0, trigger / k, *k).unwrap_or(*stroke).min(*stroke);
+                        let f_j = trigger - k * p_j;
+                        snap = 0.5 * (trigger * trigger - f_j * f_j) / k - plateau.integral(0.0, p_j);
                         s.flags |= flag::TRIGGERED;
                     }
                     s.p = p;
@@ -441,7 +539,8 @@ impl Element {
                     s.flags |= flag::BROKEN;
                     s.p = p;
                     s.f = broken_law(p, d);
-                    s.work = c.work + 0.5 * (fs * fs - k * c.d * c.d) + end_energy(p, d);
+                    // elastic up to the fracture (½·fs²/k), then the end stop if reached
+                    s.work = c.work + 0.5 * (fs * fs / k - k * c.d * c.d) + end_energy(p, d);
                     s.branch = if s.f > 0.0 { branch::CLOSED } else { branch::FREE };
                 } else {
                     s.f = k * d;
@@ -655,20 +754,95 @@ fn first_line_crossing(y: &Table, p0: f64, d: f64, k: f64) -> Option<f64> {
     None
 }
 
+/// One monotone branch of eq. (2): motion in direction `dir` (+1 compression, −1 extension; 0,
+/// no motion yet, counts as compression) that started at the reversal (a_d, a_f). The force
+/// follows the neutral line F = a_f + K_eq (h − a_d), kept between the unloading and the
+/// loading curve, until it first meets the curve of its direction (the loading curve when
+/// compressing, the unloading curve when extending) at `hs`; from there on it follows that
+/// curve for as long as the direction holds (eq. (2)'s compression / neutral / extension
+/// states). Since `compile` requires K_eq to be at least as steep as every curve segment, this
+/// equals clamping the neutral line between the two curves; the switch point makes the state
+/// explicit and keeps a tie (K_eq equal to a segment's slope) on the curve.
+#[derive(Debug, Clone, Copy)]
+struct RubberPath {
+    dir: i8,
+    ad: f64,
+    af: f64,
+    /// switch point onto the curve of the direction; ±inf when not reached inside the stroke
+    hs: f64,
+}
+
 impl Rubber {
-    /// Force of the hysteretic part at deflection h in [0, stroke] along the path from the
-    /// committed point, with neutral-line anchor (a_d, a_f): eq. (2).
     #[inline]
-    fn hys_force(&self, h: f64, a_d: f64, a_f: f64) -> (f64, u8) {
-        let n = a_f + self.k_eq * (h - a_d);
-        let lo = self.unload.eval(h);
-        let hi = self.load.eval(h);
-        if n >= hi {
-            (hi, branch::LOADING)
-        } else if n <= lo {
-            (lo, branch::UNLOADING)
+    fn neutral(&self, h: f64, ad: f64, af: f64) -> f64 {
+        af + self.k_eq * (h - ad)
+    }
+
+    /// The branch of the law for motion in direction `dir` from the reversal (ad, af).
+    fn path(&self, dir: i8, ad: f64, af: f64) -> RubberPath {
+        let xs = self.load.xs();
+        if dir >= 0 {
+            // first h >= ad with n(h) >= load(h)
+            let g = |h: f64| self.neutral(h, ad, af) - self.load.eval(h);
+            let (mut a, mut ga) = (ad, g(ad));
+            let mut hs = if ga >= 0.0 { ad } else { f64::INFINITY };
+            if hs.is_infinite() {
+                let start = xs.partition_point(|&x| x <= ad);
+                for &b in &xs[start..] {
+                    let gb = g(b);
+                    if gb >= 0.0 {
+                        hs = a + ga / (ga - gb) * (b - a);
+                        break;
+                    }
+                    (a, ga) = (b, gb);
+                }
+            }
+            RubberPath { dir, ad, af, hs }
         } else {
-            (n, branch::NEUTRAL)
+            // first h <= ad (going down) with n(h) <= unload(h)
+            let g = |h: f64| self.neutral(h, ad, af) - self.unload.eval(h);
+            let (mut a, mut ga) = (ad, g(ad));
+            let mut hs = if ga <= 0.0 { ad } else { f64::NEG_INFINITY };
+            if hs.is_infinite() {
+                let end = xs.partition_point(|&x| x < ad);
+                for &b in xs[..end].iter().rev() {
+                    let gb = g(b);
+                    if gb <= 0.0 {
+                        hs = a + ga / (ga - gb) * (b - a);
+                        break;
+                    }
+                    (a, ga) = (b, gb);
+                }
+            }
+            RubberPath { dir, ad, af, hs }
+        }
+    }
+
+    /// Force of the hysteretic part at deflection h in [0, stroke] on the branch `p`: eq. (2).
+    #[inline]
+    fn force(&self, p: &RubberPath, h: f64) -> (f64, u8) {
+        if p.dir >= 0 {
+            if h >= p.hs {
+                return (self.load.eval(h), branch::LOADING);
+            }
+            let n = self.neutral(h, p.ad, p.af);
+            let lo = self.unload.eval(h);
+            if lo > n {
+                (lo, branch::UNLOADING)
+            } else {
+                (n, branch::NEUTRAL)
+            }
+        } else {
+            if h <= p.hs {
+                return (self.unload.eval(h), branch::UNLOADING);
+            }
+            let n = self.neutral(h, p.ad, p.af);
+            let hi = self.load.eval(h);
+            if hi < n {
+                (hi, branch::LOADING)
+            } else {
+                (n, branch::NEUTRAL)
+            }
         }
     }
 
@@ -677,8 +851,27 @@ impl Rubber {
     #[inline]
     fn hys_committed(&self, c: &LeafState) -> (f64, f64) {
         let h = c.d.clamp(0.0, self.stroke);
-        let f = c.f - self.k_solid * (c.d - self.stroke).max(0.0) - self.k_t * c.d.min(0.0);
+        let f = c.f - self.k_solid * self.beyond(c.d) - self.k_t * c.d.min(0.0);
         (h, f)
+    }
+
+    /// Deflection beyond the stroke (solid block), m.
+    #[inline]
+    fn beyond(&self, d: f64) -> f64 {
+        (d - self.stroke).max(0.0)
+    }
+
+    /// Deflection outside [0, stroke] (beyond the stroke or in tension), m: over it the rubber
+    /// itself is blocked and carries its end force unchanged.
+    #[inline]
+    fn outside(&self, d: f64) -> f64 {
+        self.beyond(d) + d.min(0.0)
+    }
+
+    /// Energy of the solid block and of the tension spring.
+    #[inline]
+    fn spring_energy(&self, d: f64) -> f64 {
+        0.5 * self.k_solid * self.beyond(d).powi(2) + 0.5 * self.k_t * d.min(0.0).powi(2)
     }
 
     /// Anchor of the neutral line for motion in direction `dir` from the committed state.
@@ -693,15 +886,22 @@ impl Rubber {
 
     fn trial(&self, c: &LeafState, s: &mut LeafState) {
         let d = s.d;
-        let (hc, _) = self.hys_committed(c);
+        let (hc, fc) = self.hys_committed(c);
         let h = d.clamp(0.0, self.stroke);
-        let dir = if h > hc { 1 } else if h < hc { -1 } else { c.dir };
+        let dir = if h > hc {
+            1
+        } else if h < hc {
+            -1
+        } else {
+            c.dir
+        };
         let (ad, af) = self.anchor(c, dir);
-        let (fh, br) = self.hys_force(h, ad, af);
+        let path = self.path(dir, ad, af);
+        let (fh, br) = self.force(&path, h);
         s.a_d = ad;
         s.a_f = af;
         s.dir = dir;
-        s.f = fh + self.k_solid * (d - self.stroke).max(0.0) + self.k_t * d.min(0.0);
+        s.f = fh + self.k_solid * self.beyond(d) + self.k_t * d.min(0.0);
         s.branch = if d > self.stroke {
             s.flags |= flag::SOLID;
             branch::SOLID
@@ -710,35 +910,36 @@ impl Rubber {
         } else {
             br
         };
-        let w_hys = self.path_integral(hc, h, ad, af);
-        let e_solid = |x: f64| 0.5 * self.k_solid * (x - self.stroke).max(0.0).powi(2) + 0.5 * self.k_t * x.min(0.0).powi(2);
-        s.work = c.work + w_hys + e_solid(d) - e_solid(c.d);
+        // ∫ F dδ: the rubber along its own path, its end force over the deflection outside
+        // [0, stroke] (it stays constant there), and the solid block and the tension spring
+        s.work = c.work + self.path_integral(&path, hc, h) + fh * self.outside(d) - fc * self.outside(c.d) + self.spring_energy(d)
+            - self.spring_energy(c.d);
     }
 
-    /// Exact ∫ F dh of the clamped neutral line between a and b (either order).
-    fn path_integral(&self, a: f64, b: f64, ad: f64, af: f64) -> f64 {
+    /// Exact ∫ F dh along the branch `p` between a and b (either order).
+    fn path_integral(&self, p: &RubberPath, a: f64, b: f64) -> f64 {
         if a == b {
             return 0.0;
         }
         let (lo, hi, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
-        // breakpoints: knots of both curves (they share the deflection grid) and the crossings
-        // of the neutral line with each curve inside every segment
+        // breakpoints: knots of both curves (they share the deflection grid), the switch point,
+        // and the crossings of the neutral line with each curve inside every segment
         let xs = self.load.xs();
         let mut total = 0.0;
         let mut x0 = lo;
         let start = xs.partition_point(|&x| x <= lo);
-        let mut knots = xs[start..].iter().copied().filter(|&x| x < hi).chain(std::iter::once(hi));
-        loop {
-            let x1 = match knots.next() {
-                Some(x) => x,
-                None => break,
-            };
+        let knots = xs[start..].iter().copied().filter(|&x| x < hi).chain(std::iter::once(hi));
+        for x1 in knots {
             // on [x0, x1] all three functions are linear
-            let mut pts = [x0, x1, x1, x1];
+            let mut pts = [x0; 5];
             let mut n = 1;
+            if p.hs > x0 && p.hs < x1 {
+                pts[n] = p.hs;
+                n += 1;
+            }
             for tab in [&self.load, &self.unload] {
-                let g0 = af + self.k_eq * (x0 - ad) - tab.eval(x0);
-                let g1 = af + self.k_eq * (x1 - ad) - tab.eval(x1);
+                let g0 = self.neutral(x0, p.ad, p.af) - tab.eval(x0);
+                let g1 = self.neutral(x1, p.ad, p.af) - tab.eval(x1);
                 if (g0 < 0.0 && g1 > 0.0) || (g0 > 0.0 && g1 < 0.0) {
                     pts[n] = x0 + g0 / (g0 - g1) * (x1 - x0);
                     n += 1;
@@ -747,11 +948,9 @@ impl Rubber {
             pts[n] = x1;
             pts[..=n].sort_by(|p, q| p.partial_cmp(q).unwrap());
             for w in pts[..=n].windows(2) {
-                let (p, q) = (w[0], w[1]);
-                if q > p {
-                    let fp = self.hys_force(p, ad, af).0;
-                    let fq = self.hys_force(q, ad, af).0;
-                    total += 0.5 * (fp + fq) * (q - p);
+                let (u, v) = (w[0], w[1]);
+                if v > u {
+                    total += 0.5 * (self.force(p, u).0 + self.force(p, v).0) * (v - u);
                 }
             }
             x0 = x1;
@@ -760,38 +959,53 @@ impl Rubber {
     }
 
     fn deflection_at(&self, c: &LeafState, f: f64) -> (f64, f64) {
-        let (_, fc) = self.hys_committed(c);
+        let (hc, fc) = self.hys_committed(c);
         let dir: i8 = if f >= fc { 1 } else { -1 };
         let (ad, af) = self.anchor(c, dir);
-        let f_top = self.hys_force(self.stroke, ad, af).0;
+        let p = self.path(dir, ad, af);
+        let f_top = self.force(&p, self.stroke).0;
         if f > f_top {
             return (self.stroke + (f - f_top) / self.k_solid, 1.0 / self.k_solid);
         }
-        let f_bot = self.hys_force(0.0, ad, af).0;
+        let f_bot = self.force(&p, 0.0).0;
         if f < f_bot {
             return ((f - f_bot) / self.k_t, 1.0 / self.k_t);
         }
         let hn = ad + (f - af) / self.k_eq;
-        let (lo, hi) = (self.unload.eval(hn), self.load.eval(hn));
-        let (h, slope) = if f > hi {
-            let h = self.load.inverse(f);
-            (h, self.load.slope(h))
-        } else if f < lo {
+        // smallest h on the branch where the (non-decreasing) branch force reaches f
+        let (h, slope) = if dir > 0 {
+            if p.hs <= self.stroke && f >= self.load.eval(p.hs) {
+                let h = self.load.inverse(f);
+                (h, self.load.slope(h))
+            } else {
+                let hu = self.unload.inverse(f);
+                if hu < hn {
+                    (hu, self.unload.slope(hu))
+                } else {
+                    (hn, self.k_eq)
+                }
+            }
+        } else if p.hs >= 0.0 && f <= self.unload.eval(p.hs) {
             let h = self.unload.inverse(f);
             (h, self.unload.slope(h))
         } else {
-            (hn, self.k_eq)
+            let hl = self.load.inverse(f);
+            if hl > hn {
+                (hl, self.load.slope(hl))
+            } else {
+                (hn, self.k_eq)
+            }
         };
-        let h = h.clamp(0.0, self.stroke);
+        let h = if dir > 0 { h.clamp(hc, self.stroke) } else { h.clamp(0.0, hc) };
         (h, if slope > 0.0 { 1.0 / slope } else { f64::INFINITY })
     }
 
     /// Energy returned by unloading from the state to zero deflection along the unloading path.
     fn stored_energy(&self, s: &LeafState) -> f64 {
         let h = s.d.clamp(0.0, self.stroke);
-        let fh = s.f - self.k_solid * (s.d - self.stroke).max(0.0) - self.k_t * s.d.min(0.0);
-        let e_extra = 0.5 * self.k_solid * (s.d - self.stroke).max(0.0).powi(2) + 0.5 * self.k_t * s.d.min(0.0).powi(2);
-        self.path_integral(0.0, h, h, fh).max(0.0) + e_extra
+        let fh = s.f - self.k_solid * self.beyond(s.d) - self.k_t * s.d.min(0.0);
+        let down = self.path(-1, h, fh);
+        self.path_integral(&down, 0.0, h).max(0.0) + fh * self.outside(s.d) + self.spring_energy(s.d)
     }
 }
 

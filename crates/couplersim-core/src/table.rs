@@ -364,7 +364,10 @@ mod tests {
     fn first_reach_on_softening_curve() {
         let y = Table::new(vec![0.0, 1.0, 2.0, 3.0], vec![10.0, 8.0, 8.0, 12.0], "y").unwrap();
         assert_eq!(y.first_reach(0.0, 9.0), Some(0.0));
-        assert!((y.first_reach(0.5, 9.0).unwrap() - 2.25).abs() < 1e-12);
+        // y(0.5) = 9 already reaches 9 (smallest x >= x0 with y >= target is x0 itself) …
+        assert_eq!(y.first_reach(0.5, 9.0), Some(0.5));
+        // … from 0.75 (y = 8.5) the softening curve first climbs back to 9 at 2 + 1/4
+        assert!((y.first_reach(0.75, 9.0).unwrap() - 2.25).abs() < 1e-12);
         assert!((y.first_reach(2.5, 20.0).unwrap() - 5.0).abs() < 1e-12);
     }
 
