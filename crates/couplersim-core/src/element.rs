@@ -74,6 +74,15 @@ pub mod branch {
     }
 }
 
+/// The discrete part of an element state (see [`Element::regime`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Regime {
+    pub branch: u8,
+    pub dir: i8,
+    pub flags: u8,
+    pub segment: u32,
+}
+
 /// The state of one element. One plain `Copy` struct for every kind keeps trial/commit cheap.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LeafState {
@@ -472,8 +481,10 @@ impl Element {
             }
             Element::Crush { force, k } => {
                 let ftr = k * (d - c.p);
-                if ftr > *force {
-                    s.p = d - force / k;
+                // a re-trial at the committed point of a flowing element stays plastic (a tie)
+                let flows = ftr > *force || (c.branch == branch::PLASTIC && ftr >= force * (1.0 - 1e-12));
+                if flows {
+                    s.p = (d - force / k).max(c.p);
                     s.f = *force;
                     s.branch = branch::PLASTIC;
                 } else {
@@ -489,8 +500,10 @@ impl Element {
                 let ftr = k * (d - c.p);
                 let yield_c = if triggered { plateau.eval(c.p) } else { *trigger };
                 let at_limit = c.flags & flag::LIMIT != 0;
+                // a re-trial at the committed point of a flowing tube stays plastic (a tie)
+                let holds = if c.branch == branch::PLASTIC { ftr < yield_c * (1.0 - 1e-12) } else { ftr <= yield_c };
                 let mut snap = 0.0;
-                if ftr <= yield_c || at_limit {
+                if holds || at_limit {
                     s.f = ftr;
                     s.branch = if at_limit { branch::SOLID } else { branch::ELASTIC };
                 } else {
@@ -552,7 +565,8 @@ impl Element {
                 let dmax_c = c.max_d.max(0.0);
                 let fmax = curve.eval(dmax_c);
                 let p_c = dmax_c - fmax / k_el;
-                if d <= dmax_c {
+                // at the committed point of a collapsing body the state stays on the curve (a tie)
+                if d < dmax_c || (d == dmax_c && c.branch != branch::PLASTIC) {
                     s.f = k_el * (d - p_c);
                     s.p = p_c;
                     s.work = c.work + 0.5 * k_el * ((d - p_c).powi(2) - (c.d - p_c).powi(2));
@@ -667,14 +681,25 @@ impl Element {
         }
     }
 
-    /// The discrete part of a state whose change marks an event. The rubber buffer adds the
-    /// sign of its deflection rate, so a reversal (the new neutral-line anchor) is an event.
+    /// The discrete part of a state whose change marks an event: its branch, its flags, the
+    /// direction of motion where the law depends on it (the rubber's neutral-line anchor, any
+    /// plastic flow, which must stop exactly at the turning point), and the table segment it is
+    /// on, so that steps also land on the kinks of the tabulated curves.
     #[inline]
-    pub fn regime(&self, s: &LeafState) -> (u8, i8, u8) {
-        match self {
-            Element::Rubber(_) => (s.branch, sgn(s.rate), s.flags),
-            _ => (s.branch, 0, s.flags),
-        }
+    pub fn regime(&self, s: &LeafState) -> Regime {
+        let plastic = s.branch == branch::PLASTIC;
+        let (dir, seg) = match self {
+            Element::Rubber(r) => (sgn(s.rate), r.load.seg(s.d.clamp(0.0, r.stroke)) as u32),
+            Element::Tube { plateau, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { plateau.seg(s.p) as u32 } else { 0 }),
+            Element::Body { curve, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { curve.seg(s.d) as u32 } else { 0 }),
+            Element::Crush { .. } => (if plastic { sgn(s.rate) } else { 0 }, 0),
+            Element::Hydraulic { map, .. } => {
+                let (i, j) = map.cell(s.d, s.rate.max(0.0));
+                (0, (i as u32) << 16 | j as u32)
+            }
+            _ => (0, 0),
+        };
+        Regime { branch: s.branch, dir, flags: s.flags, segment: seg }
     }
 
     // ------------------------------------------------------------------ rate elements

@@ -258,16 +258,7 @@ impl Recorder {
     /// Called after every accepted step with the committed state: tracks peaks and records the
     /// sample that falls on the step end.
     pub fn sample_at_step_end(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
-        for (l, s) in sc.leaves.iter().enumerate() {
-            self.peak_elem_force[l] = self.peak_elem_force[l].max(s.f);
-        }
-        for i in 0..sc.iface_force.len() {
-            self.peak_iface_force[i] = self.peak_iface_force[i].max(sc.iface_force[i]);
-            self.max_iface_defl[i] = self.max_iface_defl[i].max(sc.iface_defl[i]);
-        }
-        for j in 0..lay.n_cars {
-            self.peak_accel[j] = self.peak_accel[j].max(sc.car_accel[j].abs());
-        }
+        self.track_peaks(lay, sc);
         let e = self.energies(m, lay, y, sc);
         self.max_balance = self.max_balance.max(e[6].abs());
         let eps = 1e-12 * t.abs().max(1.0);
@@ -281,6 +272,21 @@ impl Recorder {
                     self.next_k += 1;
                 }
             }
+        }
+    }
+
+    /// Peaks over every committed state, also those a massless chain leaves at once (the
+    /// trigger force of a tube before it settles on its plateau).
+    pub fn track_peaks(&mut self, lay: &Layout, sc: &Scratch) {
+        for (l, s) in sc.leaves.iter().enumerate() {
+            self.peak_elem_force[l] = self.peak_elem_force[l].max(s.f);
+        }
+        for i in 0..sc.iface_force.len() {
+            self.peak_iface_force[i] = self.peak_iface_force[i].max(sc.iface_force[i]);
+            self.max_iface_defl[i] = self.max_iface_defl[i].max(sc.iface_defl[i]);
+        }
+        for j in 0..lay.n_cars {
+            self.peak_accel[j] = self.peak_accel[j].max(sc.car_accel[j].abs());
         }
     }
 

@@ -55,7 +55,7 @@ impl Table {
 
     /// Index i of the segment [x_i, x_{i+1}] used for x (end segments extrapolate).
     #[inline]
-    fn seg(&self, x: f64) -> usize {
+    pub fn seg(&self, x: f64) -> usize {
         let n = self.x.len();
         if x <= self.x[1] {
             return 0;
@@ -319,6 +319,13 @@ impl ForceMap {
             e += 0.5 * (fa + fh) * (hi - a);
         }
         e
+    }
+
+    /// Indices of the stroke and velocity cells holding (s, v): the kinks of the bilinear map.
+    pub fn cell(&self, s: f64, v: f64) -> (usize, usize) {
+        let i = self.strokes.partition_point(|&k| k <= s);
+        let j = self.velocities.partition_point(|&k| k <= v);
+        (i, j)
     }
 
     pub fn max_stroke(&self) -> f64 {
