@@ -20,6 +20,13 @@ use serde::{Deserialize, Serialize};
 /// gap that opens without limit). Large against any stroke, small enough for clean arithmetic.
 pub const BIG: f64 = 1.0e3;
 
+/// Relative force band within which a flowing element counts as still flowing. The series
+/// equilibrium is solved to about 1e-9 of the force; a state that settles at its yield force
+/// must not flip to "elastic" on that noise (each flip would be an event).
+const TIE: f64 = 1e-7;
+/// The same band in deflection, m.
+const TIE_D: f64 = 1e-10;
+
 /// Energy category for the paper's tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -482,7 +489,7 @@ impl Element {
             Element::Crush { force, k } => {
                 let ftr = k * (d - c.p);
                 // a re-trial at the committed point of a flowing element stays plastic (a tie)
-                let flows = ftr > *force || (c.branch == branch::PLASTIC && ftr >= force * (1.0 - 1e-12));
+                let flows = ftr > *force || (c.branch == branch::PLASTIC && ftr >= force * (1.0 - TIE));
                 if flows {
                     s.p = (d - force / k).max(c.p);
                     s.f = *force;
@@ -501,7 +508,7 @@ impl Element {
                 let yield_c = if triggered { plateau.eval(c.p) } else { *trigger };
                 let at_limit = c.flags & flag::LIMIT != 0;
                 // a re-trial at the committed point of a flowing tube stays plastic (a tie)
-                let holds = if c.branch == branch::PLASTIC { ftr < yield_c * (1.0 - 1e-12) } else { ftr <= yield_c };
+                let holds = if c.branch == branch::PLASTIC { ftr < yield_c * (1.0 - TIE) } else { ftr <= yield_c };
                 let mut snap = 0.0;
                 if holds || at_limit {
                     s.f = ftr;
@@ -566,14 +573,14 @@ impl Element {
                 let fmax = curve.eval(dmax_c);
                 let p_c = dmax_c - fmax / k_el;
                 // at the committed point of a collapsing body the state stays on the curve (a tie)
-                if d < dmax_c || (d == dmax_c && c.branch != branch::PLASTIC) {
+                if d < dmax_c - TIE_D || (d <= dmax_c && c.branch != branch::PLASTIC) {
                     s.f = k_el * (d - p_c);
                     s.p = p_c;
                     s.work = c.work + 0.5 * k_el * ((d - p_c).powi(2) - (c.d - p_c).powi(2));
                     s.branch = branch::ELASTIC;
                 } else {
                     s.f = curve.eval(d);
-                    s.p = d - s.f / k_el;
+                    s.p = (d - s.f / k_el).max(p_c);
                     s.work = c.work + 0.5 * k_el * ((dmax_c - p_c).powi(2) - (c.d - p_c).powi(2)) + curve.integral(dmax_c, d);
                     s.branch = if s.p > 1e-12 { branch::PLASTIC } else { branch::ELASTIC };
                 }
