@@ -1,1 +1,292 @@
-use pyo3::prelude::*; #[pymodule] fn _core(_m: &Bound<PyModule>) -> PyResult<()> {Ok(())}
+//! Thin PyO3 binding of `couplersim-core`. It only converts: JSON text in (the serde form of
+//! `ModelSpec` and `Options`), a dict of flat little-endian `f64` buffers and JSON texts out.
+//! The typed Python package `couplersim` builds on this module; users do not import it.
+//!
+//! All core errors become Python exceptions in one place, [`to_pyerr`].
+use couplersim_core::element::branch;
+use couplersim_core::{Model, ModelSpec, Options, SimError, SimResult};
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyDict};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+pyo3::create_exception!(couplersim._core, CouplerSimError, PyException, "Base class of all couplersim errors.");
+pyo3::create_exception!(
+    couplersim._core,
+    ModelError,
+    CouplerSimError,
+    "The model (or the solver options) is invalid. Attributes: `path` (the offending item, e.g. \
+     'cars[0].mass') and `reason` (what was expected)."
+);
+pyo3::create_exception!(
+    couplersim._core,
+    SimulationError,
+    CouplerSimError,
+    "The run stopped early. Attributes: `kind`, `time_s` and `location` (None where not known)."
+);
+pyo3::create_exception!(couplersim._core, Cancelled, CouplerSimError, "The run was cancelled through its progress callback. Attribute: `time_s`.");
+
+/// How often a run without a progress callback looks for pending signals (Ctrl-C).
+const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
+
+/// Version of the JSON model format this binding reads.
+const SCHEMA_VERSION: &str = "1";
+
+/// The one place where core errors become Python exceptions.
+fn to_pyerr(err: SimError) -> PyErr {
+    Python::with_gil(|py| {
+        let msg = err.to_string();
+        let (e, attrs): (PyErr, Vec<(&str, PyObject)>) = {
+            let f = |x: f64| x.into_pyobject(py).unwrap().into_any().unbind();
+            let s = |x: &str| x.into_pyobject(py).unwrap().into_any().unbind();
+            match err {
+                SimError::InvalidModel { path, reason } => (ModelError::new_err(msg), vec![("path", s(&path)), ("reason", s(&reason))]),
+                SimError::NonFinite { time_s, location } => {
+                    (SimulationError::new_err(msg), vec![("kind", s("non_finite")), ("time_s", f(time_s)), ("location", s(&location))])
+                }
+                SimError::StepUnderflow { time_s, step_s, location } => (
+                    SimulationError::new_err(msg),
+                    vec![("kind", s("step_underflow")), ("time_s", f(time_s)), ("location", s(&location)), ("step_s", f(step_s))],
+                ),
+                SimError::NoConvergence { time_s, location } => {
+                    (SimulationError::new_err(msg), vec![("kind", s("no_convergence")), ("time_s", f(time_s)), ("location", s(&location))])
+                }
+                SimError::TooManySteps { time_s, steps } => (
+                    SimulationError::new_err(msg),
+                    vec![("kind", s("too_many_steps")), ("time_s", f(time_s)), ("location", py.None()), ("steps", steps.into_pyobject(py).unwrap().into_any().unbind())],
+                ),
+                SimError::Cancelled { time_s } => (Cancelled::new_err(msg), vec![("time_s", f(time_s))]),
+            }
+        };
+        let value = e.value(py);
+        for (k, v) in attrs {
+            // setting an attribute on a fresh exception instance does not fail
+            let _ = value.setattr(k, v);
+        }
+        e
+    })
+}
+
+/// Parse JSON text into `T`; a failure is an `InvalidModel` whose path is the JSON path of the
+/// offending item (prefixed with `root` when given) and whose reason carries serde's message
+/// with line and column.
+fn parse<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Result<T, SimError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        // "." is the top level; "?" marks a position serde could not name (a syntax error)
+        let p = e.path().to_string().trim_end_matches(".?").to_string();
+        let top = p == "." || p == "?" || p.is_empty();
+        let path = match (root.is_empty(), top) {
+            (true, true) => "(top level)".to_string(),
+            (true, false) => p,
+            (false, true) => root.to_string(),
+            (false, false) => format!("{root}.{p}"),
+        };
+        SimError::InvalidModel { path, reason: e.into_inner().to_string() }
+    })
+}
+
+fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}
+
+fn internal(p: Box<dyn std::any::Any + Send>) -> PyErr {
+    CouplerSimError::new_err(format!("internal error: {} (please report this with the model file)", panic_message(p)))
+}
+
+fn f64_bytes(v: &[f64]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(v.len() * 8);
+    for x in v {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out
+}
+
+fn result_to_dict<'py>(py: Python<'py>, r: &SimResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("time", PyBytes::new(py, &f64_bytes(&r.time)))?;
+    d.set_item("car_names", &r.car_names)?;
+    d.set_item("iface_names", &r.iface_names)?;
+    d.set_item("elem_names", &r.elem_names)?;
+    let fields: [(&str, &Vec<f64>); 18] = [
+        ("car_u", &r.car_u),
+        ("car_v", &r.car_v),
+        ("car_a", &r.car_a),
+        ("car_friction", &r.car_friction),
+        ("iface_force", &r.iface_force),
+        ("iface_defl", &r.iface_defl),
+        ("elem_defl", &r.elem_defl),
+        ("elem_force", &r.elem_force),
+        ("elem_branch", &r.elem_branch),
+        ("elem_work", &r.elem_work),
+        ("elem_stored", &r.elem_stored),
+        ("e_kinetic", &r.e_kinetic),
+        ("e_friction", &r.e_friction),
+        ("e_couplers", &r.e_couplers),
+        ("e_car_bodies", &r.e_car_bodies),
+        ("e_stored", &r.e_stored),
+        ("e_interfaces", &r.e_interfaces),
+        ("e_balance_error", &r.e_balance_error),
+    ];
+    for (k, v) in fields {
+        d.set_item(k, PyBytes::new(py, &f64_bytes(v)))?;
+    }
+    let js = |e: serde_json::Error| CouplerSimError::new_err(format!("internal error: cannot serialise the result: {e}"));
+    d.set_item("summary_json", serde_json::to_string(&r.summary).map_err(js)?)?;
+    d.set_item("stats_json", serde_json::to_string(&r.stats).map_err(js)?)?;
+    d.set_item("events_json", serde_json::to_string(&r.events).map_err(js)?)?;
+    Ok(d)
+}
+
+/// simulate_json(model_json, options_json, progress=None) -> dict
+///
+/// Compile and simulate with the GIL released. `progress(t_s)` is called now and then with the
+/// simulated time; returning False cancels the run (raises `Cancelled`). An exception raised by
+/// the callback, or a signal such as Ctrl-C (KeyboardInterrupt), cancels the run and propagates.
+#[pyfunction]
+#[pyo3(signature = (model_json, options_json, progress=None))]
+fn simulate_json<'py>(py: Python<'py>, model_json: &str, options_json: &str, progress: Option<PyObject>) -> PyResult<Bound<'py, PyDict>> {
+    let spec: ModelSpec = parse(model_json, "").map_err(to_pyerr)?;
+    let opts: Options = parse(options_json, "solver").map_err(to_pyerr)?;
+    let mut callback_error: Option<PyErr> = None;
+    let outcome = py.allow_threads(|| {
+        catch_unwind(AssertUnwindSafe(|| {
+            let model = Model::compile(&spec)?;
+            // called every few hundred steps: take the GIL briefly to call the Python callback
+            // and to deliver pending signals (Ctrl-C cancels a run with KeyboardInterrupt).
+            // Without a callback, only every SIGNAL_CHECK: taking the GIL can wait for another
+            // busy thread's switch interval.
+            let mut last_check = std::time::Instant::now();
+            let mut cb = |t: f64| -> bool {
+                if progress.is_none() && last_check.elapsed() < SIGNAL_CHECK {
+                    return true;
+                }
+                last_check = std::time::Instant::now();
+                Python::with_gil(|py| {
+                    let outcome = py.check_signals().and_then(|()| match &progress {
+                        None => Ok(true),
+                        // only an explicit False cancels (None, True, anything else: go on)
+                        Some(f) => f.call1(py, (t,)).map(|ret| ret.bind(py).downcast::<PyBool>().map_or(true, |b| b.is_true())),
+                    });
+                    outcome.unwrap_or_else(|e| {
+                        callback_error = Some(e);
+                        false
+                    })
+                })
+            };
+            couplersim_core::simulate(&model, &opts, &mut cb)
+        }))
+    });
+    match outcome {
+        Err(p) => Err(internal(p)),
+        Ok(Err(e)) => Err(match callback_error {
+            Some(cb_err) => cb_err,
+            None => to_pyerr(e),
+        }),
+        Ok(Ok(r)) => result_to_dict(py, &r),
+    }
+}
+
+/// validate_json(model_json) -> None: compile the model only; raises ModelError when invalid.
+#[pyfunction]
+fn validate_json(py: Python<'_>, model_json: &str) -> PyResult<()> {
+    let spec: ModelSpec = parse(model_json, "").map_err(to_pyerr)?;
+    let outcome = py.allow_threads(|| catch_unwind(AssertUnwindSafe(|| Model::compile(&spec).map(|_| ()))));
+    match outcome {
+        Err(p) => Err(internal(p)),
+        Ok(r) => r.map_err(to_pyerr),
+    }
+}
+
+/// canonical_model_json(model_json) -> str: the model read by the core and written back in its
+/// serde form (all defaults filled in). The Python package tests its own JSON against it.
+#[pyfunction]
+fn canonical_model_json(model_json: &str) -> PyResult<String> {
+    let spec: ModelSpec = parse(model_json, "").map_err(to_pyerr)?;
+    serde_json::to_string(&spec).map_err(|e| CouplerSimError::new_err(format!("internal error: cannot serialise the model: {e}")))
+}
+
+/// schema_version() -> str: version of the JSON model format.
+#[pyfunction]
+fn schema_version() -> &'static str {
+    SCHEMA_VERSION
+}
+
+/// branch_names() -> dict[int, str]: names of the element regime codes in `elem_branch`.
+#[pyfunction]
+fn branch_names(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for code in 0..=12u8 {
+        d.set_item(code, branch::name(code))?;
+    }
+    Ok(d)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("CouplerSimError", py.get_type::<CouplerSimError>())?;
+    m.add("ModelError", py.get_type::<ModelError>())?;
+    m.add("SimulationError", py.get_type::<SimulationError>())?;
+    m.add("Cancelled", py.get_type::<Cancelled>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(simulate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(canonical_model_json, m)?)?;
+    m.add_function(wrap_pyfunction!(schema_version, m)?)?;
+    m.add_function(wrap_pyfunction!(branch_names, m)?)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    //! Pure-Rust tests of the conversions (no Python interpreter needed).
+    use super::*;
+
+    fn invalid(e: SimError) -> (String, String) {
+        match e {
+            SimError::InvalidModel { path, reason } => (path, reason),
+            other => panic!("expected InvalidModel, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn json_errors_name_the_path_and_position() {
+        let text = r#"{"cars": [{"name": "a", "mass": "heavy"}], "interfaces": []}"#;
+        let (path, reason) = invalid(parse::<ModelSpec>(text, "").unwrap_err());
+        assert_eq!(path, "cars[0].mass");
+        assert!(reason.contains("line 1 column"), "{reason}");
+        let (path, _) = invalid(parse::<Options>(r#"{"t_end": "x"}"#, "solver").unwrap_err());
+        assert_eq!(path, "solver.t_end");
+        let (path, reason) = invalid(parse::<ModelSpec>("{not json", "").unwrap_err());
+        assert_eq!(path, "(top level)");
+        assert!(reason.contains("line 1 column 2"), "{reason}");
+    }
+
+    #[test]
+    fn unknown_fields_are_rejected() {
+        let text = r#"{"cars": [{"name": "a", "mass": 1.0, "colour": "red"}], "interfaces": []}"#;
+        let (path, reason) = invalid(parse::<ModelSpec>(text, "").unwrap_err());
+        assert!(path.starts_with("cars[0]"), "{path}");
+        assert!(reason.contains("colour"), "{reason}");
+    }
+
+    #[test]
+    fn buffers_are_little_endian_f64() {
+        let b = f64_bytes(&[1.0, -2.5]);
+        assert_eq!(b.len(), 16);
+        assert_eq!(f64::from_le_bytes(b[8..16].try_into().unwrap()), -2.5);
+    }
+
+    #[test]
+    fn panics_are_caught_with_their_message() {
+        let p = catch_unwind(|| -> () { panic!("boom {}", 1) }).unwrap_err();
+        assert_eq!(panic_message(p), "boom 1");
+    }
+}
