@@ -21,6 +21,10 @@ fn main() {
             interfaces.push(iface("A4-B0", "A4", "B0", NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k: 5e9 }), rubber("rubber_a"), rubber("rubber_b")])));
             ModelSpec { name: "5+5".into(), gravity: 9.81, cars, friction: friction_const(0.15), interfaces }
         }
+        "overshoot" => into_wall(45_000.0, 2.5, NodeSpec::Series(vec![
+            el("spring", ElementKind::LinearSpring { k: 2e7 }),
+            el("tube", ElementKind::DeformationTube { k: 4e8, trigger_force: 1.3e6, plateau_stroke: vec![0.0, 0.1, 0.2], plateau_force: vec![1e6, 1.02e6, 1.05e6] }),
+        ])),
         _ => panic!(),
     };
     let t_end: f64 = std::env::args().nth(2).map(|x| x.parse().unwrap()).unwrap_or(0.4);

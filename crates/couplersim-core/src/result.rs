@@ -248,6 +248,7 @@ impl Recorder {
             let mut ftmp = std::mem::take(&mut self.ftmp);
             rhs(m, lay, hist, ts, &ytmp, &mut ftmp, stage)?;
             self.rhs_evals += 1;
+            self.track_peaks(lay, stage);
             self.record(m, lay, ts, &ytmp, stage);
             self.ytmp = ytmp;
             self.ftmp = ftmp;

@@ -210,10 +210,20 @@ fn regime_changed(m: &Model, hist: &History, end: &Scratch) -> bool {
 /// jumped what the chain released, log events, and settle the friction regimes (which may set
 /// a speed to zero). Returns whether the derivative at the new state must be re-evaluated.
 #[allow(clippy::too_many_arguments)]
-fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old: &[f64], y_new: &mut [f64], t_new: f64, events: &mut Vec<Event>) -> bool {
+fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old: &[f64], y_new: &mut [f64], t_new: f64, settle: bool, events: &mut Vec<Event>) -> bool {
     let mut recompute = false;
     for (i, iface) in m.interfaces.iter().enumerate() {
-        if let Some(jl) = end.jump[i] {
+        // Where a massless chain jumps (a plateau that flowed, a bolt that broke) or, at a
+        // settle, re-equilibrates at once, the elements' own paths miss what the chain released;
+        // the member that yielded dissipates it.
+        let taker = end.jump[i].or_else(|| {
+            if !settle {
+                return None;
+            }
+            let flow = |l: &usize| end.leaves[*l].p - hist.leaves[*l].p;
+            iface.leaves.iter().copied().filter(|l| flow(l) > 0.0).max_by(|a, b| flow(a).total_cmp(&flow(b)))
+        });
+        if let Some(jl) = taker {
             let w_if = y_new[lay.w_iface + i] - y_old[lay.w_iface + i];
             let mut w_el = 0.0;
             for &l in &iface.leaves {
@@ -285,6 +295,12 @@ fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old:
     hist.node_force.copy_from_slice(&end.node_force);
     hist.modes.copy_from_slice(&end.modes);
     recompute
+}
+
+/// Did an evaluation at the committed state find other element forces than committed (a chain
+/// that re-equilibrates once a member has changed its law)?
+fn forces_moved(hist: &History, end: &Scratch) -> bool {
+    hist.leaves.iter().zip(&end.leaves).any(|(a, b)| (a.f - b.f).abs() > 1e-6 * a.f.abs().max(1e3))
 }
 
 /// Name of the model item that holds state component i.
@@ -416,7 +432,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         let t_new = t + hs;
         rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, &mut st.stage)?;
         // ---- commit
-        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, &mut events) || located;
+        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut events) || located;
         t = t_new;
         y.copy_from_slice(&st.y_new);
         rec.track_peaks(&lay, &st.end);
@@ -426,12 +442,12 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             for _ in 0..4 {
                 rhs(m, &lay, &hist, t, &y, &mut f0, &mut st.end)?;
                 st.rhs_evals += 1;
-                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end);
+                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end) || forces_moved(&hist, &st.end);
                 if !moved {
                     break;
                 }
                 st.y_new.copy_from_slice(&y);
-                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t, &mut events);
+                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t, true, &mut events);
                 y.copy_from_slice(&st.y_new);
             }
         } else {

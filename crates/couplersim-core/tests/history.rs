@@ -90,3 +90,31 @@ fn train_into_standing_train_balance_closes() {
     assert!(rel(sa.absorbed_couplers_j, sb.absorbed_couplers_j) < 5e-3, "{} vs {}", sa.absorbed_couplers_j, sb.absorbed_couplers_j);
     assert!(rel(sa.friction_j, sb.friction_j) < 5e-3, "{} vs {}", sa.friction_j, sb.friction_j);
 }
+
+/// A tube whose trigger force overshoots its plateau, behind a soft spring: when it triggers,
+/// the massless chain snaps from the trigger force to the plateau at once; the energy the
+/// spring gives up in that instant is dissipated in the tube, and the balance still closes.
+#[test]
+fn tube_trigger_overshoot_in_series_keeps_the_balance() {
+    let (k_spring, trigger, y0) = (2e7, 1.3e6, 1e6);
+    let spec = into_wall(
+        45_000.0,
+        2.5,
+        NodeSpec::Series(vec![
+            el("spring", ElementKind::LinearSpring { k: k_spring }),
+            el("tube", ElementKind::DeformationTube { k: 4e8, trigger_force: trigger, plateau_stroke: vec![0.0, 0.1, 0.2], plateau_force: vec![y0, 1.02e6, 1.05e6] }),
+        ]),
+    );
+    for opts in [rk4(1e-4, 0.4), dopri(1e-8, 0.4)] {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        assert!(s.max_abs_balance_error < 1e-6, "{:?}: balance {}", opts.method, s.max_abs_balance_error);
+        assert_eq!(r.events.iter().filter(|e| e.kind == "tube_triggered").count(), 1);
+        // the peak is the trigger force, reached before the chain settles on the plateau
+        let tube = s.elements.iter().find(|e| e.kind == "deformation_tube").unwrap();
+        assert!(rel(s.interfaces[0].peak_force_n, trigger) < 1e-6, "{}", s.interfaces[0].peak_force_n);
+        // the snap: the spring gives up ½(T² − Y0²)/k at once, at least 17 kJ, into the tube
+        let snap = 0.5 * (trigger * trigger - y0 * y0) / k_spring;
+        assert!(tube.dissipated_j > snap, "tube dissipated {} J, snap alone {snap} J", tube.dissipated_j);
+    }
+}
