@@ -171,6 +171,8 @@ def intermediate_rig(level: float, rubber: cs.RubberBuffer, t_end: float = 1.0):
 
 TUBE_K = 400e6  # N/m: elastic stiffness of the tube housing (stiff against the rubber)
 TUBE_TRIGGER = INTER_RUBBER_FORCE  # the tube starts (with its overshoot peak) at 867 kN
+END_TUBE_FACTOR = 1.15  # calibration: end-coupler tube force relative to the intermediate tube
+BODY_YIELD = 1150e3  # N: end of the elastic range of the car-body end structure
 
 
 # ------------------------------------------------------------------ writers
@@ -278,38 +280,58 @@ Check: at 2.0 km/h the rig run gives stroke {st * 1e3:.2f} mm, peak {pk / 1e3:.1
     p_max, peak, _ = intermediate_rig(level, rubber)
     px, py = tube_plateau(level)
     write_csv(out / "tube_plateau.csv", ["stroke_mm", "force_kN"], [[x * 1e3, f / 1e3] for x, f in zip(px, py)])
-    for name, desc in [
-        ("intermediate_tube", "Deformation tube of the intermediate couplers"),
-        ("end_tube_400", "Deformation tube at the rear mounting of the front/rear couplers (400 mm deformation length)"),
-    ]:
-        (out / f"{name}.toml").write_text(
-            f'''kind = "deformation_tube"
-description = "{desc}"
+    write_csv(out / "end_tube_plateau.csv", ["stroke_mm", "force_kN"], [[x * 1e3, END_TUBE_FACTOR * f / 1e3] for x, f in zip(px, py)])
+    facts = [
+        "intermediate coupler test, 20.5 t at 14.7 km/h: the rubber alone deforms up to 52 mm and 867 kN, then the tube starts",
+        "the tube shows an overshoot at the beginning of deformation, then a constant load near 800 kN, up to 180 mm",
+        "the kinetic energy (170.9 kJ) is absorbed only if the 180 mm is the tube's own stroke",
+        "the train simulations used a deformation tube with a deformation length of 400 mm; the second car's tube exceeded it at 25 km/h",
+    ]
+    reasoning = f"""
+Elastic (housing) stiffness {TUBE_K / 1e6:.0f} kN/mm until the trigger force (the overshoot peak,
+867 kN where the intermediate-coupler test shows the tube starting), then a flat plateau over the
+400 mm deformation length; solid at its end (a design-limit exceedance).
+"""
+    (out / "intermediate_tube.toml").write_text(
+        f'''kind = "deformation_tube"
+description = "Deformation tube of the intermediate couplers"
 k_kN_per_mm = {TUBE_K / 1e6:.1f}
 trigger_force_kN = {TUBE_TRIGGER / 1e3:.1f}
 plateau = "tube_plateau.csv"
 '''
-            + provenance(
-                [
-                    "intermediate coupler test, 20.5 t at 14.7 km/h: the rubber alone deforms up to 52 mm and 867 kN, then the tube starts",
-                    "the tube shows an overshoot at the beginning of deformation, then a constant load near 800 kN, up to 180 mm",
-                    "the kinetic energy (170.9 kJ) is absorbed only if the 180 mm is the tube's own stroke",
-                    "the train simulations used a deformation tube with a deformation length of 400 mm",
-                ],
-                f"""
-Elastic (housing) stiffness {TUBE_K / 1e6:.0f} kN/mm until the trigger force 867 kN (the overshoot
-peak, where the rubber test curve shows the tube starting), then a flat plateau over the
-400 mm deformation length; solid at its end (a design-limit exceedance). The paper gives one
-tube design; the end-coupler and intermediate tubes here share it (the paper states 400 mm for
-the train simulations, and no other tube data).
-""",
-                f"""
+        + provenance(
+            facts,
+            reasoning,
+            f"""
 The plateau level {level / 1e3:.2f} kN was fitted (rig simulation of rubber + tube) so that the
 14.7 km/h test deforms the tube by 180 mm of its own stroke. Check: {p_max * 1e3:.2f} mm,
 peak force {peak / 1e3:.1f} kN.
 """,
-            )
         )
+    )
+    (out / "end_tube_400.toml").write_text(
+        f'''kind = "deformation_tube"
+description = "Deformation tube at the rear mounting of the front/rear couplers (400 mm deformation length)"
+k_kN_per_mm = {TUBE_K / 1e6:.1f}
+trigger_force_kN = {END_TUBE_FACTOR * TUBE_TRIGGER / 1e3:.1f}
+plateau = "end_tube_plateau.csv"
+'''
+        + provenance(
+            facts,
+            reasoning
+            + f"""
+The paper gives no separate data for the end-coupler tube. It is taken as the intermediate tube
+scaled by {END_TUBE_FACTOR} in force (trigger and plateau).
+""",
+            f"""
+Calibration to the paper's train findings, not to a component test: with end tubes as weak as
+the intermediate ones, the two tubes where the trains meet are the first to go solid in the
+25 km/h case, whereas the paper reports the second car's tube exceeding its limit and the front
+couplers' hydraulic buffers barely stroking. The factor {END_TUBE_FACTOR} was chosen from a
+sweep of 1.0, 1.15, 1.3, 1.6 against Tables 2 and 3 (see docs/paper-comparison.md).
+""",
+        )
+    )
     print(f"tube: plateau {level / 1e3:.2f} kN -> plastic stroke {p_max * 1e3:.2f} mm, peak {peak / 1e3:.1f} kN")
 
     # ---- shear bolts, car body, friction, cars, assemblies (not tested in the paper)
@@ -317,19 +339,22 @@ peak force {peak / 1e3:.1f} kN.
         '''kind = "shear_bolt"
 description = "Shear bolts at the rear mounting of the front/rear couplers"
 k_kN_per_mm = 2000.0
-shear_force_kN = 1600.0
+shear_force_kN = 2500.0
 k_end_kN_per_mm = 1000.0
 '''
         + provenance(
             ["front and rear couplers have shear bolts at their rear mounting (paper §2.1); no data are given"],
             """
-Illustrative values, not from the paper: the bolts must hold while the 400 mm tube works
-(up to ~870 kN) and release the coupler well above it, so 1600 kN; no end stop after the
-fracture (free travel unlimited: the coupler slides back into the car body).
+Illustrative values, not from the paper (which reports no fracture): the bolts must hold while
+the tubes work and the car bodies take their peaks (up to about 2 MN in the 25 km/h case), so
+2500 kN; no end stop after a fracture (free travel unlimited: the coupler slides back into the
+car body).
 """,
         )
     )
-    body = [(0.0, 0.0), (4.75, 950.0), (20.0, 1100.0), (100.0, 1400.0), (300.0, 1800.0)]
+    e_y = BODY_YIELD / 200e6 * 1e3  # mm at the end of the elastic range (200 kN/mm)
+    fy = BODY_YIELD / 1e3
+    body = [(0.0, 0.0), (e_y, fy), (e_y + 20.0, fy + 150.0), (e_y + 100.0, fy + 450.0), (e_y + 300.0, fy + 850.0)]
     write_csv(out / "car_body_end.csv", ["crush_mm", "force_kN"], [list(p) for p in body])
     (out / "car_body_end.toml").write_text(
         '''kind = "car_body"
@@ -342,9 +367,11 @@ curve = "car_body_end.csv"
                 "absorbed by the car bodies: 18.0 kJ at 15 km/h (Table 2), 3.2 kJ at 25 km/h (Table 3): the bodies just enter the plastic range",
             ],
             """
-Elastic at 200 kN/mm (a typical end-structure stiffness) up to 950 kN, just below the ~1000 kN
-peak coupler force of the 15 km/h case, then hardening (1100 kN at 20 mm, 1400 kN at 100 mm,
-1800 kN at 300 mm) so that the bodies take a little plastic energy, as the paper reports.
+Elastic at 200 kN/mm (a typical end-structure stiffness) up to 1150 kN, above the force level of
+the couplers' tubes (824 kN intermediate, 947 kN end), then hardening by 150 kN over 20 mm,
+450 kN over 100 mm and 850 kN over 300 mm, so that the bodies yield only when a tube has used
+up its stroke (the paper: "the presence of the body's absorbed energy indicated that the body
+had entered the plastic range").
 """,
         )
     )
