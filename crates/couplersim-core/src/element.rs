@@ -106,6 +106,8 @@ pub struct LeafState {
     pub p: f64,
     /// largest deflection reached, m
     pub max_d: f64,
+    /// rubber: where the committed branch meets the curve of its direction (cached, m)
+    pub hs: f64,
     /// direction of the last motion: +1 compression, -1 extension, 0 none yet
     pub dir: i8,
     pub branch: u8,
@@ -810,6 +812,17 @@ impl Rubber {
         af + self.k_eq * (h - ad)
     }
 
+    /// The branch for motion in direction `dir` from the committed state: the committed one
+    /// (its switch point cached in the state) when the motion goes on the same way.
+    #[inline]
+    fn path_from(&self, c: &LeafState, dir: i8, ad: f64, af: f64) -> RubberPath {
+        if c.dir != 0 && dir == c.dir {
+            RubberPath { dir, ad, af, hs: c.hs }
+        } else {
+            self.path(dir, ad, af)
+        }
+    }
+
     /// The branch of the law for motion in direction `dir` from the reversal (ad, af).
     fn path(&self, dir: i8, ad: f64, af: f64) -> RubberPath {
         let xs = self.load.xs();
@@ -928,8 +941,9 @@ impl Rubber {
             c.dir
         };
         let (ad, af) = self.anchor(c, dir);
-        let path = self.path(dir, ad, af);
+        let path = self.path_from(c, dir, ad, af);
         let (fh, br) = self.force(&path, h);
+        s.hs = path.hs;
         s.a_d = ad;
         s.a_f = af;
         s.dir = dir;
@@ -994,7 +1008,7 @@ impl Rubber {
         let (hc, fc) = self.hys_committed(c);
         let dir: i8 = if f >= fc { 1 } else { -1 };
         let (ad, af) = self.anchor(c, dir);
-        let p = self.path(dir, ad, af);
+        let p = self.path_from(c, dir, ad, af);
         let f_top = self.force(&p, self.stroke).0;
         if f > f_top {
             return (self.stroke + (f - f_top) / self.k_solid, 1.0 / self.k_solid);

@@ -234,16 +234,7 @@ impl Recorder {
             if !(ts < t1 - eps) {
                 return Ok(());
             }
-            let th = (ts - t0) / h;
-            let (h00, h10, h01, h11) = (
-                2.0 * th.powi(3) - 3.0 * th * th + 1.0,
-                th.powi(3) - 2.0 * th * th + th,
-                -2.0 * th.powi(3) + 3.0 * th * th,
-                th.powi(3) - th * th,
-            );
-            for i in 0..y0.len() {
-                self.ytmp[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
-            }
+            crate::solver::hermite((ts - t0) / h, h, y0, f0, y1, f1, &mut self.ytmp);
             let ytmp = std::mem::take(&mut self.ytmp);
             let mut ftmp = std::mem::take(&mut self.ftmp);
             rhs(m, lay, hist, ts, &ytmp, &mut ftmp, stage)?;

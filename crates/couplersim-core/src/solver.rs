@@ -196,6 +196,15 @@ impl Stepper {
     }
 }
 
+/// Cubic Hermite interpolation at θ ∈ [0, 1] of a step of size h from (y0, f0) to (y1, f1).
+pub(crate) fn hermite(th: f64, h: f64, y0: &[f64], f0: &[f64], y1: &[f64], f1: &[f64], out: &mut [f64]) {
+    let (t2, t3) = (th * th, th * th * th);
+    let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + th, -2.0 * t3 + 3.0 * t2, t3 - t2);
+    for i in 0..y0.len() {
+        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
+    }
+}
+
 /// Does any element or car end the step in another regime than it started?
 fn regime_changed(m: &Model, hist: &History, end: &Scratch) -> bool {
     for (l, leaf) in m.leaves.iter().enumerate() {
@@ -404,15 +413,18 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         }
         let mut located = false;
         if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end) {
-            // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi
-            let (mut lo, mut hi) = (0.0, hs);
-            // a switch is located to event_tol, or to 1e-4 of the step when that is wider
+            // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi. First on
+            // the step's cubic Hermite interpolant (one evaluation per halving), then one real
+            // step to hi; should the interpolant have placed the switch too early, bisect with
+            // real steps between there and the end of the original step.
             let width = o.event_tol.max(1e-4 * hs);
+            let (mut lo, mut hi) = (0.0, hs);
             while hi - lo > width {
                 let mid = 0.5 * (lo + hi);
-                st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, mid)?;
-                stats.event_steps += 1;
-                if regime_changed(m, &hist, &st.end) {
+                hermite(mid / hs, hs, &y, &f0, &st.y_new, &st.f_new, &mut st.ytmp);
+                rhs(m, &lay, &hist, t + mid, &st.ytmp, &mut st.err, &mut st.stage)?;
+                st.rhs_evals += 1;
+                if regime_changed(m, &hist, &st.stage) {
                     hi = mid;
                 } else {
                     lo = mid;
@@ -420,6 +432,22 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             }
             st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hi)?;
             stats.event_steps += 1;
+            if !regime_changed(m, &hist, &st.end) {
+                let (mut lo, mut hi2) = (hi, hs);
+                while hi2 - lo > width {
+                    let mid = 0.5 * (lo + hi2);
+                    st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, mid)?;
+                    stats.event_steps += 1;
+                    if regime_changed(m, &hist, &st.end) {
+                        hi2 = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                hi = hi2;
+                st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hi)?;
+                stats.event_steps += 1;
+            }
             hs = hi;
             located = true;
             stats.events_located += 1;
