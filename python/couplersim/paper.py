@@ -185,7 +185,7 @@ def build(progress: Callable[[str], None] = lambda s: None) -> str:
         "- end-coupler tube = 1.15 x the intermediate tube in force, from a sweep (1.0, 1.15, 1.3, 1.6) against Tables 2 and 3 and the finding that the second car's tube, not the front one, exceeds its limit;",
         "- car masses from the initial energies of Tables 2 and 3 (50.815 t and 47.124 t per car); friction 0.15 as the paper states.",
         "",
-        "Not calibrated (illustrative, stated in the items): unloading curve (0.45 x loading), k_eq, solid and tension stiffnesses, gas spring and breakaway of the hydraulic buffer, car-body curve (elastic 200 kN/mm to 1150 kN, then hardening), shear bolts (2500 kN).",
+        "Not calibrated (illustrative, stated in the items): unloading curve (0.45 x loading), k_eq, solid and tension stiffnesses, gas spring and breakaway of the hydraulic buffer, car-body curve (elastic 200 kN/mm to 2500 kN, then hardening: the paper's body collapses only under a very large load), shear bolts (5000 kN, no fracture: the paper reports none).",
         "",
         "## Component tests (rig scenarios, target: within 5 %)",
         "",
