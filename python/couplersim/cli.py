@@ -1,14 +1,21 @@
 """The ``couplersim`` command line.
 
+Subcommands: ``run`` (simulate a scenario file into a results folder), ``validate`` (check a
+scenario file), ``schema`` (print the JSON Schema of scenario files), ``example`` (the built-in
+example), ``paper-table`` (the paper's comparison table).
+
 Exit codes: 0 success, 1 the run failed (stopped early, cancelled, internal error), 2 bad
-input (bad arguments or an invalid model).
+input (bad arguments, an invalid scenario or model, an existing results folder).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 EXIT_OK = 0
@@ -65,25 +72,354 @@ def _positive(text: str) -> float:
     return v
 
 
+class BadInput(Exception):
+    """Bad input found by the command line itself (exit 2)."""
+
+
+class Unavailable(Exception):
+    """A part of couplersim the command needs is not installed (exit 1)."""
+
+
+def _err(msg: str) -> None:
+    print(f"couplersim: error: {msg}", file=sys.stderr)
+
+
+def _scenario_module() -> Any:
+    import importlib
+
+    try:
+        scenario = importlib.import_module("couplersim.scenario")
+    except ImportError as e:
+        if getattr(e, "name", None) in ("couplersim.scenario", __package__ + ".scenario"):
+            raise Unavailable("scenario files are not supported by this installation (couplersim.scenario is missing)") from None
+        raise
+    if not hasattr(scenario, "load"):
+        raise Unavailable("scenario files are not supported by this installation (couplersim.scenario is incomplete)")
+    return scenario
+
+
+def _load(path_text: str) -> Any:
+    path = Path(path_text)
+    if not path.exists():
+        raise BadInput(f"scenario file '{path}' not found")
+    if not path.is_file():
+        raise BadInput(f"'{path}' is not a file (expected a scenario .toml file)")
+    return _scenario_module().load(path)
+
+
+def _warn(scenario: Any, quiet: bool) -> None:
+    if quiet:
+        return
+    for w in getattr(scenario, "warnings", None) or []:
+        print(f"couplersim: warning: {w}", file=sys.stderr)
+
+
+# --------------------------------------------------------------------------- run
+
+
+def _default_out(scenario: Any, path_text: str) -> Path:
+    name = getattr(scenario, "name", "") or Path(path_text).stem
+    return Path("results") / name
+
+
+class _TerminateAsInterrupt:
+    """While active, SIGTERM raises KeyboardInterrupt (in the main thread), so a terminated
+    run cancels and cleans up its temporary folder like Ctrl-C."""
+
+    def __enter__(self) -> _TerminateAsInterrupt:
+        import signal
+        import threading
+
+        self._old: Any = None
+        if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGTERM"):
+            def handler(signum: int, frame: Any) -> None:
+                raise KeyboardInterrupt("terminated")
+
+            self._old = signal.signal(signal.SIGTERM, handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        if self._old is not None:
+            signal.signal(signal.SIGTERM, self._old)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    with _TerminateAsInterrupt():
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import couplersim
+
+    from .progress import ProgressBar
+    from .results import check_target, write_results
+
+    scenario = _load(args.scenario)
+    options = dict(getattr(scenario, "options", None) or {})
+    options.pop("progress", None)
+    if args.solver:
+        options["solver"] = args.solver
+    if args.duration is not None:
+        options["t_end"] = args.duration
+    out = Path(args.out) if args.out else _default_out(scenario, args.scenario)
+    check_target(out, args.force)  # fail before the (long) run, not after it
+    _warn(scenario, args.quiet)
+
+    t_end = float(options.get("t_end", 1.0))
+    bar = ProgressBar(t_end, enabled=not args.quiet)
+    try:
+        result = couplersim.simulate(scenario.model, **options, progress=bar)
+    except BaseException:
+        bar.close()
+        raise
+    bar.finish(float(result.time[-1]) if result.n_samples else t_end)
+
+    path = write_results(result, scenario, out, force=args.force)
+    if not args.quiet:
+        s = result.summary
+        st = s["solver"]
+        title = getattr(scenario, "title", "") or getattr(scenario, "name", "")
+        print(f"couplersim run: {title}")
+        print(
+            f"simulated {t_end:g} s with {st['method']}: {st['steps']} steps, "
+            f"{st['wall_time_s']:.2f} s wall time"
+        )
+        print()
+        print(energy_table(s))
+        if s.get("interfaces"):
+            peak = max(s["interfaces"], key=lambda i: i["peak_force_n"])
+            print()
+            print(f"highest interface force: {peak['peak_force_n'] / 1e3:.0f} kN at {peak['name']}")
+        exceeded = [e["name"] for e in s.get("elements", []) if e.get("limit_exceeded")]
+        if exceeded:
+            print(f"elements beyond their capacity: {', '.join(exceeded)}")
+        print()
+    print(f"results written to {path}")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- validate
+
+
+def _count_elements(node: Any) -> int:
+    members = getattr(node, "members", None)
+    if members is not None:
+        return sum(_count_elements(m) for m in members)
+    return 1
+
+
+def _solver_line(options: dict[str, Any]) -> str:
+    from .simulation import solver_options
+
+    import inspect
+
+    known = set(inspect.signature(solver_options).parameters)
+    o = solver_options(**{k: v for k, v in options.items() if k in known})
+    parts = [o["method"]]
+    if o["method"] == "rk4":
+        parts.append(f"dt {o['dt'] * 1e3:g} ms")
+    else:
+        parts.append(f"rtol {o['rtol']:g}, atol {o['atol']:g}")
+    parts.append(f"duration {o['t_end']:g} s")
+    if o["output_dt"] is not None:
+        parts.append(f"output every {o['output_dt'] * 1e3:g} ms")
+    return ", ".join(parts)
+
+
+def describe(scenario: Any) -> str:
+    """A short text description of a loaded scenario: trains, cars, interfaces, solver."""
+    model = scenario.model
+    lines = [f"scenario {getattr(scenario, 'name', '') or model.name!r}: {getattr(scenario, 'title', '') or ''}".rstrip(": ")]
+    file = getattr(scenario, "file", None)
+    if file is not None:
+        lines.append(f"file: {file}")
+    collision = getattr(scenario, "collision", None) or {}
+    if collision:
+        kind = collision.get("kind", "?")
+        bits = [f"kind {kind}"]
+        for k, v in collision.items():
+            if k == "kind" or v is None or (k.endswith("_mps") and f"{k[:-4]}_kmh" in collision):
+                continue
+            bits.append(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}")
+        lines.append("collision: " + ", ".join(bits))
+    trains = list(getattr(scenario, "trains", None) or [])
+    if not trains:
+        by_train: dict[str, list[Any]] = {}
+        for c in model.cars:
+            by_train.setdefault(c.train or "-", []).append(c)
+        trains = [{"name": t, "cars": [c.name for c in cs], "braked": any(c.braked for c in cs)} for t, cs in by_train.items()]
+    for t in trains:
+        cars = t.get("cars", [])
+        n = cars if isinstance(cars, int) else len(cars)
+        names = "" if isinstance(cars, int) else ": " + " ".join(str(c) for c in cars)
+        braked = "braked" if t.get("braked") else "not braked"
+        lines.append(f"train {t.get('name', '?')}: {n} cars, {braked}{names}")
+    mass_t = sum(c.mass for c in model.cars) / 1e3
+    e0 = model.initial_energy_j / 1e3
+    lines.append(f"cars: {len(model.cars)} ({mass_t:g} t in all), initial kinetic energy {e0:.2f} kJ")
+    n_el = sum(_count_elements(i.assembly) for i in model.interfaces)
+    lines.append(f"interfaces: {len(model.interfaces)} ({n_el} elements): {' '.join(i.name for i in model.interfaces)}")
+    lines.append(f"solver: {_solver_line(dict(getattr(scenario, 'options', None) or {}))}")
+    return "\n".join(lines)
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    import couplersim
+
+    scenario = _load(args.scenario)
+    couplersim.validate(scenario.model)
+    print(describe(scenario))
+    warnings = list(getattr(scenario, "warnings", None) or [])
+    if warnings:
+        print(f"warnings ({len(warnings)}):")
+        for w in warnings:
+            print(f"  - {w}")
+    else:
+        print("warnings: none")
+    print(f"ok: {args.scenario} is valid")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- schema, paper-table
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    text = json.dumps(_scenario_module().schema(), indent=2, ensure_ascii=False) + "\n"
+    if args.out:
+        out = Path(args.out)
+        if out.parent != Path("") and not out.parent.is_dir():
+            raise BadInput(f"folder '{out.parent}' of --out does not exist")
+        _write_atomic(out, text)
+        print(f"schema written to {out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _cmd_paper_table(args: argparse.Namespace) -> int:
+    import importlib
+
+    try:
+        paper = importlib.import_module("couplersim.paper")  # written separately; may be absent
+    except ImportError as e:
+        if getattr(e, "name", None) == "couplersim.paper":
+            _err("the paper comparison is not available in this installation (couplersim.paper is missing)")
+            return EXIT_FAILED
+        raise
+    ret = paper.main(out=args.out)
+    return int(ret) if isinstance(ret, int) else EXIT_OK
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def _sub(sub: Any, name: str, summary: str, description: str, examples: Sequence[str]) -> argparse.ArgumentParser:
+    return sub.add_parser(  # type: ignore[no-any-return]
+        name,
+        help=summary,
+        description=f"{summary[0].upper()}{summary[1:]}.\n\n{description}",
+        epilog="examples:\n" + "\n".join(f"  {e}" for e in examples) + "\n\nExit codes: 0 success, 1 run failed, 2 bad input.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="couplersim",
         description="Train-collision and coupler energy-absorption simulator.",
-        epilog="Exit codes: 0 success, 1 run failed, 2 bad input.",
+        epilog="examples:\n"
+        "  couplersim run scenarios/collision.toml\n"
+        "  couplersim validate scenarios/collision.toml\n"
+        "  couplersim example\n"
+        "  couplersim COMMAND --help\n\n"
+        "Exit codes: 0 success, 1 run failed, 2 bad input.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    ex = sub.add_parser(
+
+    run = _sub(
+        sub,
+        "run",
+        "simulate a scenario file and write a results folder",
+        "Loads SCENARIO (TOML, see docs/scenario-format.md), simulates it with a progress bar\n"
+        "on stderr, and writes the results folder: summary.json, time series of cars,\n"
+        "interfaces, elements and energy as CSV and Parquet, events.csv, a copy of the\n"
+        "scenario, the run as a self-contained explicit scenario (scenario_explicit.toml)\n"
+        "and model.json. The folder is written atomically (complete or not at all); an\n"
+        "existing folder is left untouched unless --force.",
+        [
+            "couplersim run collision.toml                 # into results/<scenario name>",
+            "couplersim run collision.toml --out out/c25 --force",
+            "couplersim run collision.toml --solver rk4 --duration 0.5 --quiet",
+        ],
+    )
+    run.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
+    run.add_argument("--out", metavar="DIR", help="results folder (default: results/<scenario name>)")
+    run.add_argument("--force", action="store_true", help="replace an existing results folder (only once the new one is complete)")
+    run.add_argument("--quiet", "-q", action="store_true", help="no progress bar, warnings or energy table; print only where the results went")
+    run.add_argument("--solver", choices=["rk4", "dopri5"], help="integrator, overriding the scenario's [solver] method")
+    run.add_argument("--duration", type=_positive, metavar="S", help="simulated time in s, overriding the scenario's duration")
+    run.set_defaults(func=_cmd_run)
+
+    val = _sub(
+        sub,
+        "validate",
+        "check a scenario file without running it",
+        "Loads SCENARIO, checks the model in the core, and prints a short description (trains,\n"
+        "cars, interfaces, solver) and the warnings (implausible values). Exit 0 when valid,\n"
+        "2 with a message naming the file and key when not. Changes nothing on disk.",
+        ["couplersim validate collision.toml"],
+    )
+    val.add_argument("scenario", metavar="SCENARIO", help="scenario file (.toml)")
+    val.set_defaults(func=_cmd_validate)
+
+    sch = _sub(
+        sub,
+        "schema",
+        "print the JSON Schema of scenario files",
+        "Prints the JSON Schema of scenario and library files (stdout, or --out FILE).",
+        ["couplersim schema", "couplersim schema --out scenario.schema.json"],
+    )
+    sch.add_argument("--out", metavar="FILE", help="write the schema to FILE instead of stdout")
+    sch.set_defaults(func=_cmd_schema)
+
+    ex = _sub(
+        sub,
         "example",
-        help="run the built-in 3-car example and print its energy balance",
-        description="Run the built-in example (3 moving cars into 3 standing braked cars; "
-        "illustrative component data) and print the energy balance in kJ.",
+        "run the built-in 3-car example and print its energy balance",
+        "Runs the built-in example (3 moving cars into 3 standing braked cars; illustrative\n"
+        "component data) and prints the energy balance in kJ.",
+        ["couplersim example", "couplersim example --speed-kmh 15 --solver rk4"],
     )
     ex.add_argument("--speed-kmh", type=_positive, default=10.0, help="impact speed, km/h (default 10)")
     ex.add_argument("--mass-t", type=_positive, default=45.0, help="mass of each car, t (default 45)")
     ex.add_argument("--t-end", type=_positive, default=3.0, help="simulated time, s (default 3.0)")
     ex.add_argument("--solver", choices=["dopri5", "rk4"], default="dopri5", help="integrator (default dopri5)")
     ex.set_defaults(func=_cmd_example)
+
+    pt = _sub(
+        sub,
+        "paper-table",
+        "compute the comparison table with the paper's results",
+        "Runs the paper's scenarios and writes the table comparing couplersim with the\n"
+        "published figures (couplersim.paper).",
+        ["couplersim paper-table", "couplersim paper-table --out paper-table.md"],
+    )
+    pt.add_argument("--out", metavar="FILE", help="write the table to FILE")
+    pt.set_defaults(func=_cmd_paper_table)
     return p
 
 
@@ -96,6 +432,16 @@ def _version() -> str:
         return "unknown"
 
 
+def _scenario_error_type() -> type[BaseException] | None:
+    import importlib
+
+    try:
+        err = getattr(importlib.import_module("couplersim.scenario"), "ScenarioError", None)
+    except Exception:
+        return None
+    return err if isinstance(err, type) and issubclass(err, BaseException) else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -104,16 +450,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     from .errors import CouplerSimError, ModelError
 
+    scenario_error = _scenario_error_type()
+    bad_input: tuple[type[BaseException], ...] = (BadInput, FileExistsError, ModelError)
+    if scenario_error is not None:
+        bad_input = (scenario_error, *bad_input)
     try:
         return int(args.func(args))
-    except ModelError as e:
-        print(f"couplersim: error: {e}", file=sys.stderr)
+    except bad_input as e:
+        msg = str(e)
+        source = getattr(args, "scenario", None)
+        from_loader = scenario_error is not None and isinstance(e, scenario_error)
+        if isinstance(e, ModelError) and not from_loader and source and Path(source).name not in msg:
+            msg = f"{source}: {msg}"  # say which file the invalid model came from
+        _err(msg)
         return EXIT_BAD_INPUT
     except CouplerSimError as e:
         print(f"couplersim: run failed: {e}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print("couplersim: interrupted", file=sys.stderr)
+        print("couplersim: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as e:
+        _err(f"{e}; nothing was written")
+        return EXIT_FAILED
+    except Unavailable as e:
+        _err(str(e))
         return EXIT_FAILED
 
 
