@@ -144,7 +144,7 @@ def findings_25kmh(s: dict[str, Any]) -> list[tuple[str, bool, str]]:
     exceeded = [e["name"] for e in s["elements"] if e["limit_exceeded"]]
     out.append(("(all tubes over their limit)", True, ", ".join(exceeded) or "none"))
     speeds = [abs(c["final_speed_mps"]) * 3.6 for c in s["cars"]]
-    out.append(("all cars stop (|v| < 0.5 km/h at the end)", max(speeds) < 0.5, f"largest final speed {max(speeds):.2f} km/h"))
+    out.append(("all cars stop (speed below 0.5 km/h at the end)", max(speeds) < 0.5, f"largest final speed {max(speeds):.2f} km/h"))
     starts = {e["where"]: e["time_s"] for e in reversed(s["events"]) if e["kind"] == "car_sliding"}
     b = [starts.get(f"B{i}") for i in range(1, 11)]
     lag = all(x is not None for x in b) and all(b[i] < b[i + 1] for i in range(9))
