@@ -449,8 +449,9 @@ def _model_json(result: Result) -> str | None:
 
 def run_options(result: Result) -> dict[str, Any]:
     """The keyword arguments of :func:`couplersim.simulate` the run used (from the core's
-    options in ``result.options``; unset optional values left out)."""
-    return {("solver" if k == "method" else k): v for k, v in result.options.items() if v is not None}
+    options in ``result.options``; unset optional values left out, but ``output_dt=None`` kept:
+    it means output at every step)."""
+    return {("solver" if k == "method" else k): v for k, v in result.options.items() if v is not None or k == "output_dt"}
 
 
 def _explicit_scenario(result: Result, scenario: Any) -> str | None:
