@@ -235,54 +235,24 @@ impl<'a> Eval<'a> {
     }
 
     /// Split deflection and rate among the static members of a series at force f: each gets its
-    /// inverse-law deflection; what remains at a jump goes to the member that jumps.
+    /// inverse-law deflection; what remains at a jump goes to the member that jumps. The rate
+    /// is shared in proportion to the compliances (all of it to a member on a plateau).
     fn distribute(&mut self, statics: &[usize], f: f64, target: f64, rate: f64) -> Result<()> {
-        // small fixed arrays keep the step loop free of allocation for usual assemblies
-        const N: usize = 16;
-        if statics.len() > N {
-            return self.distribute_slow(statics, f, target, rate);
-        }
-        let mut d = [0.0; N];
-        let mut c = [0.0; N];
+        // a small stack buffer keeps the step loop free of allocation for usual assemblies
+        let mut stack = [(0.0, 0.0); 16];
+        let mut heap = Vec::new();
+        let dc: &mut [(f64, f64)] = if statics.len() <= stack.len() {
+            &mut stack[..statics.len()]
+        } else {
+            heap.resize(statics.len(), (0.0, 0.0));
+            &mut heap
+        };
         let mut sum = 0.0;
         for (i, &k) in statics.iter().enumerate() {
-            let (dk, ck) = self.deflection(k, f)?;
-            d[i] = dk;
-            c[i] = ck;
-            sum += dk;
+            dc[i] = self.deflection(k, f)?;
+            sum += dc[i].0;
         }
         let rem = target - sum;
-        let tol = 1e-12 + 1e-12 * target.abs();
-        if rem.abs() > tol {
-            let j = self.jump_member(statics, f)?;
-            d[j] += rem;
-            self.out.jump[self.iface] = Some(self.first_leaf(statics[j]));
-        }
-        let n_inf = c[..statics.len()].iter().filter(|x| x.is_infinite()).count();
-        let csum: f64 = c[..statics.len()].iter().sum();
-        for (i, &k) in statics.iter().enumerate() {
-            let share = if n_inf > 0 {
-                if c[i].is_infinite() {
-                    1.0 / n_inf as f64
-                } else {
-                    0.0
-                }
-            } else if csum > 0.0 {
-                c[i] / csum
-            } else {
-                1.0 / statics.len() as f64
-            };
-            self.force(k, d[i], rate * share)?;
-        }
-        Ok(())
-    }
-
-    fn distribute_slow(&mut self, statics: &[usize], f: f64, target: f64, rate: f64) -> Result<()> {
-        let mut dc = Vec::with_capacity(statics.len());
-        for &k in statics {
-            dc.push(self.deflection(k, f)?);
-        }
-        let rem = target - dc.iter().map(|x| x.0).sum::<f64>();
         if rem.abs() > 1e-12 + 1e-12 * target.abs() {
             let j = self.jump_member(statics, f)?;
             dc[j].0 += rem;
