@@ -372,6 +372,18 @@ impl Model {
         self.cars.iter().map(|c| 0.5 * c.mass * c.v0 * c.v0).sum()
     }
 
+    /// The first element below node n (names a group in messages).
+    pub fn first_leaf(&self, n: usize) -> usize {
+        match &self.nodes[n] {
+            Node::Leaf(l) => *l,
+            Node::Series { statics, rates, kinematic } => {
+                let first = statics.first().copied().or(rates.first().map(|r| r.0)).or(*kinematic);
+                self.first_leaf(first.expect("a series has members"))
+            }
+            Node::Parallel(c) => self.first_leaf(c[0]),
+        }
+    }
+
     pub fn car_index(&self, name: &str) -> Option<usize> {
         self.cars.iter().position(|c| c.name == name)
     }

@@ -321,7 +321,6 @@ impl Recorder {
             });
         }
         let car_name = |c: Option<usize>| c.map(|c| m.cars[c].name.clone()).unwrap_or_else(|| crate::model::WALL.into());
-        let ni = m.interfaces.len();
         let interfaces = m
             .interfaces
             .iter()
@@ -348,7 +347,6 @@ impl Recorder {
                 final_displacement_m: row(&self.out.car_u, j, nc),
             })
             .collect();
-        let _ = ni;
         let o_ = &self.out;
         let summary = Summary {
             initial_energy_j: self.e0,

@@ -319,7 +319,13 @@ fn describe(m: &Model, lay: &Layout, i: usize) -> String {
     } else if i < lay.s {
         format!("speed of car '{}'", m.cars[i - lay.v].name)
     } else if i < lay.w_rate {
-        format!("stroke state {} of a rate element (hydraulic buffer or damper)", i - lay.s)
+        let j = i - lay.s;
+        let owner = m.nodes.iter().find_map(|n| match n {
+            crate::model::Node::Series { rates, .. } => rates.iter().find(|r| r.1 == j).map(|r| r.0),
+            _ => None,
+        });
+        let leaf = owner.map(|n| m.first_leaf(n)).map(|l| m.leaves[l].name.clone()).unwrap_or_default();
+        format!("stroke of '{leaf}'")
     } else if i < lay.w_iface {
         let q = i - lay.w_rate;
         let leaf = m.leaves.iter().find(|l| l.work_index == Some(q)).map(|l| l.name.clone()).unwrap_or_default();

@@ -256,7 +256,7 @@ impl<'a> Eval<'a> {
         if rem.abs() > 1e-12 + 1e-12 * target.abs() {
             let j = self.jump_member(statics, f)?;
             dc[j].0 += rem;
-            self.out.jump[self.iface] = Some(self.first_leaf(statics[j]));
+            self.out.jump[self.iface] = Some(self.m.first_leaf(statics[j]));
         }
         let n_inf = dc.iter().filter(|x| x.1.is_infinite()).count();
         let csum: f64 = dc.iter().map(|x| x.1).sum();
@@ -288,14 +288,6 @@ impl<'a> Eval<'a> {
             }
         }
         Ok(best.0)
-    }
-
-    fn first_leaf(&self, n: usize) -> usize {
-        match &self.m.nodes[n] {
-            Node::Leaf(l) => *l,
-            Node::Series { statics, .. } => self.first_leaf(statics[0]),
-            Node::Parallel(c) => self.first_leaf(c[0]),
-        }
     }
 
     /// Deflection rate of a rate member of a series at deflection s carrying force f.
