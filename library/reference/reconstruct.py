@@ -172,7 +172,7 @@ def intermediate_rig(level: float, rubber: cs.RubberBuffer, t_end: float = 1.0):
 TUBE_K = 400e6  # N/m: elastic stiffness of the tube housing (stiff against the rubber)
 TUBE_TRIGGER = INTER_RUBBER_FORCE  # the tube starts (with its overshoot peak) at 867 kN
 END_TUBE_FACTOR = 1.15  # calibration: end-coupler tube force relative to the intermediate tube
-BODY_YIELD = 2500e3  # N: end of the elastic range of the car-body end structure
+BODY_YIELD = 8000e3  # N: end of the elastic range of the car-body end structure
 
 
 # ------------------------------------------------------------------ writers
@@ -339,15 +339,16 @@ sweep of 1.0, 1.15, 1.3, 1.6 against Tables 2 and 3 (see docs/paper-comparison.m
         '''kind = "shear_bolt"
 description = "Shear bolts at the rear mounting of the front/rear couplers"
 k_kN_per_mm = 2000.0
-shear_force_kN = 5000.0
+shear_force_kN = 10000.0
 k_end_kN_per_mm = 1000.0
 '''
         + provenance(
             ["front and rear couplers have shear bolts at their rear mounting (paper §2.1); no data are given"],
             """
 Illustrative values, not from the paper (which reports no fracture): the bolts must hold while
-the tubes work and the car bodies take their peaks (up to about 3 MN in the 25 km/h case), so
-5000 kN; no end stop after a fracture (free travel unlimited: the coupler slides back into the
+the tubes work and the force spikes of tubes at the end of their stroke pass (up to about
+8 MN in the 25 km/h case), so 10000 kN. The model has no anti-climber path in parallel, so a
+fracture would let the couplers slide back with nothing to take the load; no end stop after a fracture (free travel unlimited: the coupler slides back into the
 car body).
 """,
         )
@@ -367,12 +368,12 @@ curve = "car_body_end.csv"
                 "absorbed by the car bodies: 18.0 kJ at 15 km/h (Table 2), 3.2 kJ at 25 km/h (Table 3): the bodies just enter the plastic range",
             ],
             """
-Elastic at 200 kN/mm (a typical end-structure stiffness) up to 2500 kN, then hardening by
+Elastic at 200 kN/mm (a typical end-structure stiffness) up to 8000 kN, then hardening by
 150 kN over 20 mm, 450 kN over 100 mm and 850 kN over 300 mm. The paper: the body collapses
-only under "a very large load"; at 25 km/h its deformation is small and linear except in the
-cab, and the little energy the bodies absorb shows they just entered the plastic range. 2500 kN
-is far above the couplers' tube forces (824 kN intermediate, 947 kN end), so the bodies yield
-only under the force spikes of a tube that has used up its stroke.
+only under "a very large load"; at 25 km/h its deformation is small and has a linear
+characteristic. The collapse force was chosen from a sweep (yield at 1150, 2500, 6000 and
+8000 kN) against Tables 2 and 3: a lower yield makes the bodies take the force spikes of tubes
+that have used up their stroke (1.7 MJ at 2500 kN against the paper's 3.2 kJ).
 """,
         )
     )
