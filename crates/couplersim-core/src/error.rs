@@ -17,6 +17,8 @@ pub enum SimError {
     NoConvergence { time_s: f64, location: String },
     /// The run was cancelled through its progress callback.
     Cancelled { time_s: f64 },
+    /// A bug: the core panicked (caught so that other runs of a batch go on).
+    Internal { reason: String },
 }
 
 impl SimError {
@@ -50,6 +52,7 @@ impl fmt::Display for SimError {
                  converge (check that its curves are increasing)"
             ),
             SimError::Cancelled { time_s } => write!(f, "run cancelled at t = {time_s:.6} s"),
+            SimError::Internal { reason } => write!(f, "internal error: {reason} (please report this with the model file)"),
         }
     }
 }

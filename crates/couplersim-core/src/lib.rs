@@ -4,6 +4,7 @@
 //! elements in series and parallel), compile it into an immutable [`Model`], and run
 //! [`simulate`] with [`Options`]. The result holds time series and end figures with a closed
 //! energy balance.
+pub mod batch;
 pub mod element;
 pub mod error;
 pub mod model;
@@ -13,6 +14,7 @@ pub mod solver;
 pub mod system;
 pub mod table;
 
+pub use batch::simulate_many;
 pub use element::{Category, ElementKind, LeafState};
 pub use error::{Result, SimError};
 pub use model::{CarSpec, ElementSpec, FrictionSpec, InterfaceSpec, Model, ModelSpec, NodeSpec, WALL};

@@ -7,7 +7,8 @@ use couplersim_core::element::branch;
 use couplersim_core::{Model, ModelSpec, Options, SimError, SimResult};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyDict};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyList};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pyo3::create_exception!(couplersim._core, CouplerSimError, PyException, "Base class of all couplersim errors.");
@@ -56,6 +57,7 @@ fn to_pyerr(err: SimError) -> PyErr {
                     vec![("kind", s("too_many_steps")), ("time_s", f(time_s)), ("location", py.None()), ("steps", steps.into_pyobject(py).unwrap().into_any().unbind())],
                 ),
                 SimError::Cancelled { time_s } => (Cancelled::new_err(msg), vec![("time_s", f(time_s))]),
+                SimError::Internal { .. } => (CouplerSimError::new_err(msg), vec![]),
             }
         };
         let value = e.value(py);
@@ -193,6 +195,77 @@ fn simulate_json<'py>(py: Python<'py>, model_json: &str, options_json: &str, pro
     }
 }
 
+/// The Python exception class name and its attributes for a core error (for batch entries).
+fn error_entry<'py>(py: Python<'py>, err: SimError) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let e = to_pyerr(err);
+    let value = e.value(py);
+    d.set_item("error", value.get_type().name()?)?;
+    d.set_item("message", value.str()?)?;
+    d.set_item("exception", value)?;
+    Ok(d)
+}
+
+/// simulate_many_json(models_json, options_json, threads=0, full=False) -> list[dict]
+///
+/// Run every model (JSON text each) with the same options on `threads` workers (0: one per
+/// core), the GIL released. Entry i is run i: with `full` the dict of `simulate_json`, else
+/// only `summary_json`, `stats_json` and `events_json`; a run that fails gives
+/// `{"error": <exception class name>, "message": ..., "exception": <the exception>}` and
+/// does not stop the others. Ctrl-C cancels the remaining runs and raises KeyboardInterrupt.
+#[pyfunction]
+#[pyo3(signature = (models_json, options_json, threads=0, full=false))]
+fn simulate_many_json<'py>(py: Python<'py>, models_json: Vec<String>, options_json: &str, threads: usize, full: bool) -> PyResult<Bound<'py, PyList>> {
+    let opts: Options = parse(options_json, "solver").map_err(to_pyerr)?;
+    let parsed: Vec<Result<ModelSpec, SimError>> = models_json.iter().enumerate().map(|(i, t)| parse(t, &format!("models[{i}]"))).collect();
+    let specs: Vec<ModelSpec> = parsed.iter().filter_map(|p| p.as_ref().ok().cloned()).collect();
+    let cancel = AtomicBool::new(false);
+    let done = AtomicBool::new(false);
+    let mut interrupt: Option<PyErr> = None;
+    let outcome = py.allow_threads(|| {
+        std::thread::scope(|s| {
+            // a watcher delivers Ctrl-C while the workers run
+            s.spawn(|| {
+                while !done.load(Ordering::Relaxed) {
+                    std::thread::sleep(SIGNAL_CHECK);
+                    if let Err(e) = Python::with_gil(|py| py.check_signals()) {
+                        interrupt = Some(e);
+                        cancel.store(true, Ordering::Relaxed);
+                        break;
+                    }
+                }
+            });
+            let r = catch_unwind(AssertUnwindSafe(|| couplersim_core::simulate_many(&specs, &opts, threads, &cancel)));
+            done.store(true, Ordering::Relaxed);
+            r
+        })
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let mut results = outcome.map_err(internal)?.into_iter();
+    let list = PyList::empty(py);
+    for p in parsed {
+        let entry = match p {
+            Err(e) => error_entry(py, e)?,
+            Ok(_) => match results.next().expect("one result per parsed model") {
+                Err(e) => error_entry(py, e)?,
+                Ok(r) if full => result_to_dict(py, &r)?,
+                Ok(r) => {
+                    let d = PyDict::new(py);
+                    let js = |e: serde_json::Error| CouplerSimError::new_err(format!("internal error: cannot serialise the result: {e}"));
+                    d.set_item("summary_json", serde_json::to_string(&r.summary).map_err(js)?)?;
+                    d.set_item("stats_json", serde_json::to_string(&r.stats).map_err(js)?)?;
+                    d.set_item("events_json", serde_json::to_string(&r.events).map_err(js)?)?;
+                    d
+                }
+            },
+        };
+        list.append(entry)?;
+    }
+    Ok(list)
+}
+
 /// validate_json(model_json) -> None: compile the model only; raises ModelError when invalid.
 #[pyfunction]
 fn validate_json(py: Python<'_>, model_json: &str) -> PyResult<()> {
@@ -237,6 +310,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("Cancelled", py.get_type::<Cancelled>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(simulate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_many_json, m)?)?;
     m.add_function(wrap_pyfunction!(validate_json, m)?)?;
     m.add_function(wrap_pyfunction!(canonical_model_json, m)?)?;
     m.add_function(wrap_pyfunction!(schema_version, m)?)?;
