@@ -6,7 +6,8 @@ fn main() {
     let spec: ModelSpec = serde_json::from_str(&std::fs::read_to_string(&args[1]).unwrap()).unwrap();
     let method = if args.get(2).map(|s| s.as_str()) == Some("rk4") { Method::Rk4 } else { Method::Dopri5 };
     let t_end = args.get(3).map(|s| s.parse().unwrap()).unwrap_or(5.0);
-    let opts = Options { method, t_end, dt: 1e-4, rtol: 1e-6, atol: 1e-9, output_dt: Some(1e-2), ..Default::default() };
+    let locate = std::env::var("NO_EVENTS").is_err();
+    let opts = Options { method, t_end, dt: 1e-4, rtol: 1e-6, atol: 1e-9, output_dt: Some(1e-2), locate_events: locate, ..Default::default() };
     let model = Model::compile(&spec).unwrap();
     let t0 = std::time::Instant::now();
     let r = simulate(&model, &opts, &mut |_| true).unwrap();

@@ -471,6 +471,12 @@ impl Element {
 
     /// Trial state at deflection `d` (rate `rate`) from the committed state `c`.
     pub fn trial(&self, c: &LeafState, d: f64, rate: f64) -> LeafState {
+        self.trial_with(c, d, rate, true)
+    }
+
+    /// [`Element::trial`], optionally without the work (stage evaluations of the integrator
+    /// need only forces and regimes; the work of the rubber's path is the costly part).
+    pub fn trial_with(&self, c: &LeafState, d: f64, rate: f64, with_work: bool) -> LeafState {
         let mut s = *c;
         s.d = d;
         s.rate = rate;
@@ -503,7 +509,7 @@ impl Element {
                 let el = |f: f64| 0.5 * f * f / k;
                 s.work = c.work + el(s.f) - el(c.f) + force * (s.p - c.p);
             }
-            Element::Rubber(r) => r.trial(c, &mut s),
+            Element::Rubber(r) => r.trial(c, &mut s, with_work),
             Element::Tube { k, trigger, plateau, stroke } => {
                 let triggered = c.flags & flag::TRIGGERED != 0;
                 let ftr = k * (d - c.p);
@@ -929,7 +935,7 @@ impl Rubber {
         }
     }
 
-    fn trial(&self, c: &LeafState, s: &mut LeafState) {
+    fn trial(&self, c: &LeafState, s: &mut LeafState, with_work: bool) {
         let d = s.d;
         let (hc, fc) = self.hys_committed(c);
         let h = d.clamp(0.0, self.stroke);
@@ -956,6 +962,9 @@ impl Rubber {
         } else {
             br
         };
+        if !with_work {
+            return;
+        }
         // ∫ F dδ: the rubber along its own path, its end force over the deflection outside
         // [0, stroke] (it stays constant there), and the solid block and the tension spring
         s.work = c.work + self.path_integral(&path, hc, h) + fh * self.outside(d) - fc * self.outside(c.d) + self.spring_energy(d)

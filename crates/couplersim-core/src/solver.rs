@@ -10,7 +10,7 @@ use crate::element::flag;
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{Event, Recorder, SimResult, SolverStats};
-use crate::system::{rhs, History, Layout, Mode, Scratch};
+use crate::system::{rhs, rhs_with, History, Layout, Mode, Scratch};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -137,15 +137,15 @@ impl Stepper {
                 for i in 0..n {
                     self.ytmp[i] = y[i] + half * f0[i];
                 }
-                rhs(m, lay, hist, t + half, &self.ytmp, &mut self.k[1], &mut self.stage)?;
+                rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[1], &mut self.stage, false)?;
                 for i in 0..n {
                     self.ytmp[i] = y[i] + half * self.k[1][i];
                 }
-                rhs(m, lay, hist, t + half, &self.ytmp, &mut self.k[2], &mut self.stage)?;
+                rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[2], &mut self.stage, false)?;
                 for i in 0..n {
                     self.ytmp[i] = y[i] + h * self.k[2][i];
                 }
-                rhs(m, lay, hist, t + h, &self.ytmp, &mut self.k[3], &mut self.stage)?;
+                rhs_with(m, lay, hist, t + h, &self.ytmp, &mut self.k[3], &mut self.stage, false)?;
                 for i in 0..n {
                     self.y_new[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
                 }
@@ -165,7 +165,7 @@ impl Stepper {
                     }
                     if s < 6 {
                         let (_, rest) = self.k.split_at_mut(s);
-                        rhs(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage)?;
+                        rhs_with(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage, false)?;
                     } else {
                         // stage 7 is f at the 5th-order solution (FSAL): it is also the end evaluation
                         self.y_new.copy_from_slice(&self.ytmp);
@@ -428,7 +428,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             while hi - lo > width {
                 let mid = 0.5 * (lo + hi);
                 hermite(mid / hs, hs, &y, &f0, &st.y_new, &st.f_new, &mut st.ytmp);
-                rhs(m, &lay, &hist, t + mid, &st.ytmp, &mut st.err, &mut st.stage)?;
+                rhs_with(m, &lay, &hist, t + mid, &st.ytmp, &mut st.err, &mut st.stage, false)?;
                 st.rhs_evals += 1;
                 if regime_changed(m, &hist, &st.stage) {
                     hi = mid;

@@ -104,6 +104,8 @@ struct Eval<'a> {
     out: &'a mut Scratch,
     t: f64,
     iface: usize,
+    /// compute element work too (end-of-step and output evaluations; stages do without)
+    with_work: bool,
 }
 
 impl<'a> Eval<'a> {
@@ -125,7 +127,7 @@ impl<'a> Eval<'a> {
                     self.dw[q] = f * rate;
                     f
                 } else {
-                    let st = leaf.element.trial(&self.h.leaves[l], d, rate);
+                    let st = leaf.element.trial_with(&self.h.leaves[l], d, rate, self.with_work);
                     self.out.leaves[l] = st;
                     st.f
                 }
@@ -312,8 +314,15 @@ impl<'a> Eval<'a> {
     }
 }
 
-/// Evaluate dy = f(t, y) from the committed history `h`, writing trial states to `out`.
+/// Evaluate dy = f(t, y) from the committed history `h`, writing trial states (with the
+/// elements' work) to `out`.
 pub fn rhs(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch) -> Result<()> {
+    rhs_with(m, lay, h, t, y, dy, out, true)
+}
+
+/// [`rhs`] for the integrator's stages: `with_work = false` skips the elements' work.
+#[allow(clippy::too_many_arguments)]
+pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, with_work: bool) -> Result<()> {
     let n = lay.n_cars;
     for x in out.car_accel.iter_mut() {
         *x = 0.0;
@@ -331,7 +340,7 @@ pub fn rhs(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f6
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let d = ur - uf;
         let rate = vr - vf;
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work };
         let f = ev.force(iface.root, d, rate)?;
         out.iface_force[i] = f;
         out.iface_defl[i] = d;
