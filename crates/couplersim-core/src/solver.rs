@@ -10,7 +10,7 @@ use crate::element::flag;
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{Event, Recorder, SimResult, SolverStats};
-use crate::system::{rhs, rhs_with, History, Layout, Mode, Scratch};
+use crate::system::{rhs, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -419,41 +419,26 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         }
         let mut located = false;
         if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end) {
-            // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi. First on
-            // the step's cubic Hermite interpolant (one evaluation per halving), then one real
-            // step to hi; should the interpolant have placed the switch too early, bisect with
-            // real steps between there and the end of the original step.
+            // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
+            // step's cubic Hermite interpolant, then take one real step to there.
+            // Only the interfaces whose elements or cars switched are evaluated meanwhile.
             let width = o.event_tol.max(1e-4 * hs);
+            let watch = Watch::of(m, &hist, &st.end);
             let (mut lo, mut hi) = (0.0, hs);
             while hi - lo > width {
                 let mid = 0.5 * (lo + hi);
                 hermite(mid / hs, hs, &y, &f0, &st.y_new, &st.f_new, &mut st.ytmp);
-                rhs_with(m, &lay, &hist, t + mid, &st.ytmp, &mut st.err, &mut st.stage, false)?;
-                st.rhs_evals += 1;
-                if regime_changed(m, &hist, &st.stage) {
+                if watch_changed(m, &lay, &hist, t + mid, &st.ytmp, &mut st.err, &mut st.stage, &watch)? {
                     hi = mid;
                 } else {
                     lo = mid;
                 }
             }
+            // the real step lands a little past the interpolant's switch; should the switch not
+            // show yet, the step is accepted as it is and the next one finds it at once
+            hi = (hi + width).min(hs);
             st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hi)?;
             stats.event_steps += 1;
-            if !regime_changed(m, &hist, &st.end) {
-                let (mut lo, mut hi2) = (hi, hs);
-                while hi2 - lo > width {
-                    let mid = 0.5 * (lo + hi2);
-                    st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, mid)?;
-                    stats.event_steps += 1;
-                    if regime_changed(m, &hist, &st.end) {
-                        hi2 = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                hi = hi2;
-                st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hi)?;
-                stats.event_steps += 1;
-            }
             hs = hi;
             located = true;
             stats.events_located += 1;

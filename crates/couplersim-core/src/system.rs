@@ -314,6 +314,94 @@ impl<'a> Eval<'a> {
     }
 }
 
+/// Friction regime and friction force of car j under the coupler force `fc` at speed `v`.
+fn car_mode(m: &Model, h: &History, j: usize, fc: f64, v: f64) -> (Mode, f64) {
+    let car = &m.cars[j];
+    match (h.modes[j], car.friction) {
+        (_, None) => (Mode::Free, 0.0),
+        (Mode::Stuck, Some(k)) => {
+            let fr = &m.friction[k];
+            let limit = fr.static_mu * car.mass * m.gravity;
+            if fc.abs() <= limit {
+                (Mode::Stuck, -fc)
+            } else {
+                let dir = if fc > 0.0 { 1 } else { -1 };
+                (Mode::Slip(dir), -(dir as f64) * fr.mu.eval(v.abs()).max(0.0) * car.mass * m.gravity)
+            }
+        }
+        (Mode::Slip(dir), Some(k)) => {
+            let fr = &m.friction[k];
+            let ff = -(dir as f64) * fr.mu.eval(v.abs()).max(0.0) * car.mass * m.gravity;
+            // a sign change of v against the sliding direction is the stick event
+            let mode = if v * (dir as f64) < 0.0 { Mode::Slip(-dir) } else { Mode::Slip(dir) };
+            (mode, ff)
+        }
+        (Mode::Free, Some(_)) => unreachable!("braked cars start stuck or sliding"),
+    }
+}
+
+/// The elements and cars whose regime changed over a step, and the interfaces that decide it:
+/// while the switch is located only these are evaluated.
+#[derive(Debug, Clone, Default)]
+pub struct Watch {
+    pub ifaces: Vec<usize>,
+    pub leaves: Vec<usize>,
+    /// (car, the interfaces that push it)
+    pub cars: Vec<(usize, Vec<usize>)>,
+}
+
+impl Watch {
+    pub fn of(m: &Model, h: &History, end: &Scratch) -> Watch {
+        let mut w = Watch::default();
+        for (l, leaf) in m.leaves.iter().enumerate() {
+            if leaf.element.regime(&end.leaves[l]) != leaf.element.regime(&h.leaves[l]) {
+                w.leaves.push(l);
+                w.ifaces.push(leaf.interface);
+            }
+        }
+        for j in 0..m.cars.len() {
+            if end.modes[j] != h.modes[j] {
+                let adj: Vec<usize> = (0..m.interfaces.len()).filter(|&i| m.interfaces[i].rear == Some(j) || m.interfaces[i].front == Some(j)).collect();
+                w.ifaces.extend(&adj);
+                w.cars.push((j, adj));
+            }
+        }
+        w.ifaces.sort_unstable();
+        w.ifaces.dedup();
+        w
+    }
+}
+
+/// Evaluate only the watched interfaces at (t, y) and tell whether any watched element or car
+/// is in another regime than committed.
+#[allow(clippy::too_many_arguments)]
+pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, w: &Watch) -> Result<bool> {
+    let (head, tail) = dy.split_at_mut(lay.w_rate);
+    let ds = &mut head[lay.s..];
+    let dw = &mut tail[..lay.w_iface - lay.w_rate];
+    let s = &y[lay.s..lay.w_rate];
+    for &i in &w.ifaces {
+        let iface = &m.interfaces[i];
+        let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
+        let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false };
+        out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
+    }
+    for &l in &w.leaves {
+        let e = &m.leaves[l].element;
+        if e.regime(&out.leaves[l]) != e.regime(&h.leaves[l]) {
+            return Ok(true);
+        }
+    }
+    for (j, adj) in &w.cars {
+        let fc: f64 = adj.iter().map(|&i| if m.interfaces[i].front == Some(*j) { out.iface_force[i] } else { -out.iface_force[i] }).sum();
+        if car_mode(m, h, *j, fc, y[lay.v + j]).0 != h.modes[*j] {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}
+
 /// Evaluate dy = f(t, y) from the committed history `h`, writing trial states (with the
 /// elements' work) to `out`.
 pub fn rhs(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch) -> Result<()> {
@@ -357,27 +445,7 @@ pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mu
         let car = &m.cars[j];
         let fc = out.car_accel[j];
         let v = y[lay.v + j];
-        let (mode, ff) = match (h.modes[j], car.friction) {
-            (_, None) => (Mode::Free, 0.0),
-            (Mode::Stuck, Some(k)) => {
-                let fr = &m.friction[k];
-                let limit = fr.static_mu * car.mass * m.gravity;
-                if fc.abs() <= limit {
-                    (Mode::Stuck, -fc)
-                } else {
-                    let dir = if fc > 0.0 { 1 } else { -1 };
-                    (Mode::Slip(dir), -(dir as f64) * fr.mu.eval(v.abs()).max(0.0) * car.mass * m.gravity)
-                }
-            }
-            (Mode::Slip(dir), Some(k)) => {
-                let fr = &m.friction[k];
-                let ff = -(dir as f64) * fr.mu.eval(v.abs()).max(0.0) * car.mass * m.gravity;
-                // a sign change of v against the sliding direction is the stick event
-                let mode = if v * (dir as f64) < 0.0 { Mode::Slip(-dir) } else { Mode::Slip(dir) };
-                (mode, ff)
-            }
-            (Mode::Free, Some(_)) => unreachable!("braked cars start stuck or sliding"),
-        };
+        let (mode, ff) = car_mode(m, h, j, fc, v);
         out.modes[j] = mode;
         out.friction_force[j] = ff;
         let a = if mode == Mode::Stuck { 0.0 } else { (fc + ff) / car.mass };
