@@ -36,6 +36,7 @@ def solver_options(
     output_dt: float | None = 1e-3,
     max_steps: int = 50_000_000,
     locate_events: bool = True,
+    locate_kinks: bool = True,
     event_tol: float = 1e-7,
     h_max: float = 5e-3,
     h_min: float = 1e-12,
@@ -58,6 +59,7 @@ def solver_options(
         "max_steps": int(max_steps),
         "output_dt": None if output_dt is None else float(output_dt),
         "locate_events": bool(locate_events),
+        "locate_kinks": bool(locate_kinks),
         "event_tol": float(event_tol),
     }
 
@@ -73,6 +75,7 @@ def simulate(
     output_dt: float | None = 1e-3,
     max_steps: int = 50_000_000,
     locate_events: bool = True,
+    locate_kinks: bool = True,
     event_tol: float = 1e-7,
     h_max: float = 5e-3,
     h_min: float = 1e-12,
@@ -84,7 +87,8 @@ def simulate(
     ``solver``: ``"dopri5"`` (adaptive Dormand–Prince 5(4) with ``rtol``/``atol``, steps up to
     ``h_max``) or ``"rk4"`` (classical Runge–Kutta, fixed step ``dt``). ``output_dt``: sampling
     interval of the results (None: every accepted step). ``locate_events``: shorten steps to
-    land on regime switches (to ``event_tol`` s). ``max_steps``: budget of step attempts.
+    land on regime switches (to ``event_tol`` s); ``locate_kinks``: also on the knots of tabulated
+    curves (more accurate element energies, more steps). ``max_steps``: budget of step attempts.
     ``progress(t_s)`` is called now and then with the simulated time; returning False cancels
     the run (:class:`~couplersim.Cancelled`).
 
@@ -102,6 +106,7 @@ def simulate(
         output_dt=output_dt,
         max_steps=max_steps,
         locate_events=locate_events,
+        locate_kinks=locate_kinks,
         event_tol=event_tol,
         h_max=h_max,
         h_min=h_min,

@@ -717,6 +717,14 @@ impl Element {
         Regime { branch: s.branch, dir, flags: s.flags, segment: seg }
     }
 
+    /// Do two states differ in regime? With `kinks = false` a change of table segment alone
+    /// does not count.
+    #[inline]
+    pub fn regime_differs(&self, a: &LeafState, b: &LeafState, kinks: bool) -> bool {
+        let (ra, rb) = (self.regime(a), self.regime(b));
+        ra != rb && (kinks || ra.branch != rb.branch || ra.dir != rb.dir || ra.flags != rb.flags)
+    }
+
     // ------------------------------------------------------------------ rate elements
 
     /// Force of a rate element at deflection `s` and rate `v`.

@@ -47,6 +47,9 @@ pub struct Options {
     pub output_dt: Option<f64>,
     /// land steps on regime switches
     pub locate_events: bool,
+    /// also land steps on the kinks of tabulated curves (knots); more accurate energy paths,
+    /// more steps
+    pub locate_kinks: bool,
     /// width to which a switch is located, s
     pub event_tol: f64,
 }
@@ -65,6 +68,7 @@ impl Default for Options {
             max_steps: 50_000_000,
             output_dt: Some(1e-3),
             locate_events: true,
+            locate_kinks: true,
             event_tol: 1e-7,
         }
     }
@@ -206,9 +210,9 @@ pub(crate) fn hermite(th: f64, h: f64, y0: &[f64], f0: &[f64], y1: &[f64], f1: &
 }
 
 /// Does any element or car end the step in another regime than it started?
-fn regime_changed(m: &Model, hist: &History, end: &Scratch) -> bool {
+fn regime_changed(m: &Model, hist: &History, end: &Scratch, kinks: bool) -> bool {
     for (l, leaf) in m.leaves.iter().enumerate() {
-        if leaf.element.regime(&end.leaves[l]) != leaf.element.regime(&hist.leaves[l]) {
+        if leaf.element.regime_differs(&end.leaves[l], &hist.leaves[l], kinks) {
             return true;
         }
     }
@@ -418,12 +422,12 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
-        if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end) {
+        if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.locate_kinks) {
             // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
             // step's cubic Hermite interpolant, then take one real step to there.
             // Only the interfaces whose elements or cars switched are evaluated meanwhile.
             let width = o.event_tol.max(1e-4 * hs);
-            let watch = Watch::of(m, &hist, &st.end);
+            let watch = Watch::of(m, &hist, &st.end, o.locate_kinks);
             let (mut lo, mut hi) = (0.0, hs);
             while hi - lo > width {
                 let mid = 0.5 * (lo + hi);
@@ -461,7 +465,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             for _ in 0..4 {
                 rhs(m, &lay, &hist, t, &y, &mut f0, &mut st.end)?;
                 st.rhs_evals += 1;
-                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end) || forces_moved(&hist, &st.end);
+                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end, o.locate_kinks) || forces_moved(&hist, &st.end);
                 if !moved {
                     break;
                 }

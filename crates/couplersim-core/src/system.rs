@@ -348,13 +348,14 @@ pub struct Watch {
     pub leaves: Vec<usize>,
     /// (car, the interfaces that push it)
     pub cars: Vec<(usize, Vec<usize>)>,
+    pub kinks: bool,
 }
 
 impl Watch {
-    pub fn of(m: &Model, h: &History, end: &Scratch) -> Watch {
-        let mut w = Watch::default();
+    pub fn of(m: &Model, h: &History, end: &Scratch, kinks: bool) -> Watch {
+        let mut w = Watch { kinks, ..Default::default() };
         for (l, leaf) in m.leaves.iter().enumerate() {
-            if leaf.element.regime(&end.leaves[l]) != leaf.element.regime(&h.leaves[l]) {
+            if leaf.element.regime_differs(&end.leaves[l], &h.leaves[l], kinks) {
                 w.leaves.push(l);
                 w.ifaces.push(leaf.interface);
             }
@@ -388,8 +389,7 @@ pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
     }
     for &l in &w.leaves {
-        let e = &m.leaves[l].element;
-        if e.regime(&out.leaves[l]) != e.regime(&h.leaves[l]) {
+        if m.leaves[l].element.regime_differs(&out.leaves[l], &h.leaves[l], w.kinks) {
             return Ok(true);
         }
     }

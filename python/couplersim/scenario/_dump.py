@@ -25,6 +25,7 @@ _OPTION_KEY: dict[str, str] = {
     "atol": "atol",
     "max_steps": "max_steps",
     "locate_events": "locate_events",
+    "locate_kinks": "locate_kinks",
     "event_tol": "event_tol_s",
     "h_max": "h_max_s",
     "h_min": "h_min_s",
