@@ -86,7 +86,7 @@ def solver_table(options: Mapping[str, Any]) -> dict[str, Any]:
             v = str(v)
         elif k == "max_steps":
             v = int(v)
-        elif k == "locate_events":
+        elif k in ("locate_events", "locate_kinks"):
             v = bool(v)
         else:
             v = float(v)
