@@ -144,7 +144,7 @@ impl<'a> Eval<'a> {
                     self.force(*k, d, rate)?
                 } else {
                     let offset: f64 = rates.iter().map(|&(_, j)| self.s[j]).sum();
-                    let f = self.series_force(n, statics, d - offset)?;
+                    let (f, bracket) = self.series_force(n, statics, d - offset)?;
                     let mut rate_static = rate;
                     for &(child, j) in rates.iter() {
                         let v = self.rate_for_force(child, self.s[j], f)?;
@@ -152,7 +152,7 @@ impl<'a> Eval<'a> {
                         rate_static -= v;
                         self.force(child, self.s[j], v)?;
                     }
-                    self.distribute(statics, f, d - offset, rate_static)?;
+                    self.distribute(statics, f, bracket, d - offset, rate_static)?;
                     f
                 }
             }
@@ -200,7 +200,7 @@ impl<'a> Eval<'a> {
     }
 
     /// The common force of the static members of a series whose total deflection is `target`.
-    fn series_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<f64> {
+    fn series_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<(f64, (f64, f64))> {
         let guess = self.h.node_force[n];
         let tol_r = 1e-13 + 1e-12 * target.abs();
         let tol_x = 1e-9 * guess.abs().max(1e3);
@@ -233,13 +233,13 @@ impl<'a> Eval<'a> {
         if !root.converged {
             return Err(self.fail());
         }
-        Ok(root.x)
+        Ok((root.x, (root.lo, root.hi)))
     }
 
     /// Split deflection and rate among the static members of a series at force f: each gets its
     /// inverse-law deflection; what remains at a jump goes to the member that jumps. The rate
     /// is shared in proportion to the compliances (all of it to a member on a plateau).
-    fn distribute(&mut self, statics: &[usize], f: f64, target: f64, rate: f64) -> Result<()> {
+    fn distribute(&mut self, statics: &[usize], f: f64, bracket: (f64, f64), target: f64, rate: f64) -> Result<()> {
         // a small stack buffer keeps the step loop free of allocation for usual assemblies
         let mut stack = [(0.0, 0.0); 16];
         let mut heap = Vec::new();
@@ -256,7 +256,7 @@ impl<'a> Eval<'a> {
         }
         let rem = target - sum;
         if rem.abs() > 1e-12 + 1e-12 * target.abs() {
-            let j = self.jump_member(statics, f)?;
+            let j = self.jump_member(statics, f, bracket)?;
             dc[j].0 += rem;
             self.out.jump[self.iface] = Some(self.m.first_leaf(statics[j]));
         }
@@ -279,12 +279,15 @@ impl<'a> Eval<'a> {
         Ok(())
     }
 
-    /// The member whose deflection jumps at force f (largest change across a narrow band).
-    fn jump_member(&mut self, statics: &[usize], f: f64) -> Result<usize> {
-        let df = 1e-7 * f.abs().max(1e3);
+    /// The member whose deflection jumps at force f: the largest change of deflection across
+    /// the final bracket of the force solve (widened a little, so that it always straddles
+    /// the jump, however the solve converged).
+    fn jump_member(&mut self, statics: &[usize], f: f64, bracket: (f64, f64)) -> Result<usize> {
+        let pad = 1e-7 * f.abs().max(1e3);
+        let (lo, hi) = (bracket.0.min(f) - pad, bracket.1.max(f) + pad);
         let mut best = (0usize, f64::NEG_INFINITY);
         for (i, &k) in statics.iter().enumerate() {
-            let jump = self.deflection(k, f + df)?.0 - self.deflection(k, f - df)?.0;
+            let jump = self.deflection(k, hi)?.0 - self.deflection(k, lo)?.0;
             if jump > best.1 {
                 best = (i, jump);
             }

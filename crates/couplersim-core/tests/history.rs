@@ -118,3 +118,31 @@ fn tube_trigger_overshoot_in_series_keeps_the_balance() {
         assert!(tube.dissipated_j > snap, "tube dissipated {} J, snap alone {snap} J", tube.dissipated_j);
     }
 }
+
+/// Shear bolts without free travel breaking under a large force: the chain force drops from
+/// the shear force to zero at once, and the member that jumps is the bolt (not the rubber),
+/// whatever the tolerance of the force solve (regression: the rubber was once handed the
+/// "unbounded" deflection of the broken bolt, with ±5e13 J of work on both).
+#[test]
+fn bolt_breaking_under_large_force_takes_the_jump_itself() {
+    let spec = into_wall(
+        30_000.0,
+        3.0,
+        NodeSpec::Series(vec![
+            rubber("rubber"),
+            el("bolt", ElementKind::ShearBolt { k: 2e9, shear_force: 0.5e6, free_travel: None, k_end: 1e9 }),
+        ]),
+    );
+    for opts in [rk4(1e-4, 0.2), dopri(1e-8, 0.2)] {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        assert!(r.events.iter().any(|e| e.kind == "bolt_fractured"));
+        let rub = s.elements.iter().find(|e| e.kind == "rubber_buffer").unwrap();
+        // the rubber took at most what it can hold up to the shear force, and gave part back
+        assert!(rub.work_j.abs() < 0.5 * 30_000.0 * 9.0, "rubber work {} J", rub.work_j);
+        assert!(rub.max_deflection_m < 0.1 && rub.max_deflection_m > 0.0);
+        assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+        // nothing holds the car after the fracture: it keeps its speed
+        assert!(s.cars[0].final_speed_mps > 0.0);
+    }
+}
