@@ -36,7 +36,7 @@ else
 fi
 
 # --- Python dependencies (already-satisfied requirements are not fetched again)
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow pytest "maturin>=1.5,<2"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow pytest scipy "maturin>=1.5,<2"
 
 # --- Rust toolchain
 command -v cargo >/dev/null 2>&1 || { say "error: cargo (Rust) is required: https://rustup.rs"; exit 1; }
