@@ -41,6 +41,7 @@ from .model import (
     ShearBolt,
     TrainModel,
 )
+from .batch import simulate_many
 from .result import Result
 from .simulation import simulate, solver_options, validate
 
@@ -51,6 +52,7 @@ __all__ = [
     "units",
     "schema_version",
     "simulate",
+    "simulate_many",
     "validate",
     "solver_options",
     "Result",

@@ -2,7 +2,7 @@
 
 Subcommands: ``run`` (simulate a scenario file into a results folder), ``validate`` (check a
 scenario file), ``schema`` (print the JSON Schema of scenario files), ``example`` (the built-in
-example), ``paper-table`` (the paper's comparison table).
+example), ``paper-table`` (the paper's comparison table), ``bench`` (the benchmark suite).
 
 Exit codes: 0 success, 1 the run failed (stopped early, cancelled, internal error), 2 bad
 input (bad arguments, an invalid scenario or model, an existing results folder).
@@ -322,6 +322,35 @@ def _cmd_paper_table(args: argparse.Namespace) -> int:
     return int(ret) if isinstance(ret, int) else EXIT_OK
 
 
+# --------------------------------------------------------------------------- bench
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return v
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from . import bench
+
+    out = Path(args.out)
+    if out.parent != Path("") and not out.parent.is_dir():
+        raise BadInput(f"folder '{out.parent}' of --out does not exist")
+    argv = ["--out", args.out]
+    if args.quick:
+        argv.append("--quick")
+    if args.repeat is not None:
+        argv += ["--repeat", str(args.repeat)]
+    if args.runs is not None:
+        argv += ["--runs", str(args.runs)]
+    return int(bench.main(out=out, quick=args.quick, repeat=args.repeat, runs=args.runs, argv=argv))
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -420,6 +449,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pt.add_argument("--out", metavar="FILE", help="write the table to FILE")
     pt.set_defaults(func=_cmd_paper_table)
+
+    be = _sub(
+        sub,
+        "bench",
+        "run the benchmark suite and write bench.json",
+        "Times the benchmark cases of issue 5 in this process (median of repeated runs) and\n"
+        "prints a table with the targets: B1 the 25 km/h heavy collision (RK4 and dopri5 at\n"
+        "the loosest settings keeping the energy balance error <= 1e-4), B2 the same model\n"
+        "through benchmarks/scipy_reference.py side by side, B3 uniform trains of 10, 100 and\n"
+        "1000 cars into a wall (cost per car per simulated second), B4 a batch of heavy-\n"
+        "collision variants through simulate_many on one thread and on all cores. Writes the\n"
+        "figures, the machine and the git commit as JSON. A full run takes minutes (it\n"
+        "prints an estimate first); --runs reduces the B4 batch, --quick makes it all small.",
+        [
+            "couplersim bench                       # writes bench.json",
+            "couplersim bench --runs 100 --out bench-100.json",
+            "couplersim bench --quick --out /tmp/bench.json",
+        ],
+    )
+    be.add_argument("--out", metavar="FILE", default="bench.json", help="JSON output file (default: bench.json)")
+    be.add_argument("--quick", action="store_true", help="small and fast (a smoke test): one run each, 0.2 s of the heavy collision, B3 10 and 100 cars, B4 20 runs")
+    be.add_argument("--repeat", type=_count, metavar="N", help="timed runs per case, the median is reported (default 3; --quick: 1)")
+    be.add_argument("--runs", type=_count, metavar="N", help="size of the B4 batch (default 1000; --quick: 20)")
+    be.set_defaults(func=_cmd_bench)
     return p
 
 
