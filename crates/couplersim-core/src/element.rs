@@ -26,6 +26,8 @@ pub const BIG: f64 = 1.0e3;
 const TIE: f64 = 1e-7;
 /// The same band in deflection, m.
 const TIE_D: f64 = 1e-10;
+/// Deflection rate below which a change of direction is not an event, m/s.
+const REVERSAL_DEADBAND: f64 = 1e-4;
 
 /// Energy category for the paper's tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -722,7 +724,11 @@ impl Element {
     #[inline]
     pub fn regime_differs(&self, a: &LeafState, b: &LeafState, kinks: bool) -> bool {
         let (ra, rb) = (self.regime(a), self.regime(b));
-        ra != rb && (kinks || ra.branch != rb.branch || ra.dir != rb.dir || ra.flags != rb.flags)
+        // a turn of the motion at a crawl (below REVERSAL_DEADBAND) is no event: the anchor it
+        // would move lies within a few micrometres, and integration noise around rest would
+        // otherwise make every step an event
+        let dir_changed = ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
+        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || (kinks && ra.segment != rb.segment)
     }
 
     // ------------------------------------------------------------------ rate elements
