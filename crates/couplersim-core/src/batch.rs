@@ -43,7 +43,8 @@ pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, can
     slots.into_iter().map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner()).expect("every run has a result")).collect()
 }
 
-fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
+/// The message a panic carried (for errors that report a caught panic).
+pub fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
         s.to_string()
     } else if let Some(s) = p.downcast_ref::<String>() {

@@ -3,6 +3,7 @@
 //! The typed Python package `couplersim` builds on this module; users do not import it.
 //!
 //! All core errors become Python exceptions in one place, [`to_pyerr`].
+use couplersim_core::batch::panic_message;
 use couplersim_core::element::branch;
 use couplersim_core::{Model, ModelSpec, Options, SimError, SimResult};
 use pyo3::exceptions::PyException;
@@ -86,16 +87,6 @@ fn parse<T: serde::de::DeserializeOwned>(text: &str, root: &str) -> Result<T, Si
         };
         SimError::InvalidModel { path, reason: e.into_inner().to_string() }
     })
-}
-
-fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        s.to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "unknown panic".into()
-    }
 }
 
 fn internal(p: Box<dyn std::any::Any + Send>) -> PyErr {
