@@ -120,9 +120,10 @@ def rig_facts() -> list[Fact]:
 
 
 # ------------------------------------------------------------------ train findings
-def findings_25kmh(s: dict[str, Any]) -> list[tuple[str, bool, str]]:
-    """The paper's findings on the 25 km/h case, checked on a core summary."""
-    out: list[tuple[str, bool, str]] = []
+def findings_25kmh(s: dict[str, Any]) -> list[tuple[str, bool | None, str]]:
+    """The paper's findings on the 25 km/h case, checked on a core summary (None: a row for
+    information, not a finding)."""
+    out: list[tuple[str, bool | None, str]] = []
     solid = {e["where"] for e in s["events"] if e["kind"] == "solid_contact"}
     fronts = [n for n in solid if n.split("/")[-1] in ("A1.rubber_buffer", "B1.rubber_buffer")]
     out.append(("the front couplers' rubber buffers go solid", len(fronts) == 2, ", ".join(sorted(fronts)) or "none"))
@@ -142,7 +143,7 @@ def findings_25kmh(s: dict[str, Any]) -> list[tuple[str, bool, str]]:
     second = [e["name"] for e in near if e["limit_exceeded"]]
     out.append(("the second car's 400 mm tube exceeds its limit", bool(second), ", ".join(second) or "not exceeded"))
     exceeded = [e["name"] for e in s["elements"] if e["limit_exceeded"]]
-    out.append(("(all tubes over their limit)", True, ", ".join(exceeded) or "none"))
+    out.append(("(for information: every element over its limit)", None, ", ".join(exceeded) or "none"))
     speeds = [abs(c["final_speed_mps"]) * 3.6 for c in s["cars"]]
     out.append(("all cars stop (speed below 0.5 km/h at the end)", max(speeds) < 0.5, f"largest final speed {max(speeds):.2f} km/h"))
     starts = {e["where"]: e["time_s"] for e in reversed(s["events"]) if e["kind"] == "car_sliding"}
@@ -211,7 +212,7 @@ def build(progress: Callable[[str], None] = lambda s: None) -> str:
         if name == "heavy_collision_25kmh":
             lines += ["", "Findings of the paper (§3.5), checked on our run:", "", "| finding | reproduced | detail |", "| --- | --- | --- |"]
             for what, ok, detail in findings_25kmh(s):
-                lines.append(f"| {what} | {'yes' if ok else 'NO'} | {detail} |")
+                lines.append(f"| {what} | {'—' if ok is None else 'yes' if ok else 'NO'} | {detail} |")
     lines += [
         "",
         "## Reading the differences",
