@@ -170,22 +170,21 @@ impl Recorder {
         }
     }
 
-    /// Energy figures of a state: (kinetic, friction, couplers, car bodies, stored, interfaces, error).
-    fn energies(&self, m: &Model, lay: &Layout, y: &[f64], sc: &Scratch) -> [f64; 7] {
+    /// Energy figures of a state: (kinetic, friction, couplers, car bodies, interfaces, balance error).
+    fn energies(&self, m: &Model, lay: &Layout, y: &[f64], sc: &Scratch) -> [f64; 6] {
         let ke: f64 = m.cars.iter().enumerate().map(|(j, c)| 0.5 * c.mass * y[lay.v + j].powi(2)).sum();
         let fr: f64 = y[lay.w_fric..lay.w_fric + lay.n_cars].iter().sum();
         let wi: f64 = y[lay.w_iface..lay.w_fric].iter().sum();
-        let (mut cp, mut cb, mut stored) = (0.0, 0.0, 0.0);
+        let (mut cp, mut cb) = (0.0, 0.0);
         for (l, leaf) in m.leaves.iter().enumerate() {
             let w = Self::leaf_work(m, lay, y, sc, l);
             match leaf.category {
                 Category::Coupler => cp += w,
                 Category::CarBody => cb += w,
             }
-            stored += leaf.element.stored_energy(&sc.leaves[l]);
         }
         let err = (self.e0 - ke - fr - cp - cb) / self.e0.max(f64::MIN_POSITIVE);
-        [ke, fr, cp, cb, stored, wi, err]
+        [ke, fr, cp, cb, wi, err]
     }
 
     pub fn record(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
@@ -198,12 +197,15 @@ impl Recorder {
         o.car_friction.extend_from_slice(&sc.friction_force);
         o.iface_force.extend_from_slice(&sc.iface_force);
         o.iface_defl.extend_from_slice(&sc.iface_defl);
+        let mut stored = 0.0;
         for (l, s) in sc.leaves.iter().enumerate() {
+            let e = m.leaves[l].element.stored_energy(s);
+            stored += e;
             o.elem_defl.push(s.d);
             o.elem_force.push(s.f);
             o.elem_branch.push(s.branch as f64);
             o.elem_work.push(Self::leaf_work(m, lay, y, sc, l));
-            o.elem_stored.push(m.leaves[l].element.stored_energy(s));
+            o.elem_stored.push(e);
         }
         let e = self.energies(m, lay, y, sc);
         let o = &mut self.out;
@@ -211,9 +213,9 @@ impl Recorder {
         o.e_friction.push(e[1]);
         o.e_couplers.push(e[2]);
         o.e_car_bodies.push(e[3]);
-        o.e_stored.push(e[4]);
-        o.e_interfaces.push(e[5]);
-        o.e_balance_error.push(e[6]);
+        o.e_stored.push(stored);
+        o.e_interfaces.push(e[4]);
+        o.e_balance_error.push(e[5]);
     }
 
     fn next_sample_time(&self) -> f64 {
@@ -252,7 +254,7 @@ impl Recorder {
     pub fn sample_at_step_end(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
         self.track_peaks(lay, sc);
         let e = self.energies(m, lay, y, sc);
-        self.max_balance = self.max_balance.max(e[6].abs());
+        self.max_balance = self.max_balance.max(e[5].abs());
         let eps = 1e-12 * t.abs().max(1.0);
         let at_end = t >= self.t_end - eps;
         match self.output_dt {

@@ -458,8 +458,10 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut events) || located;
         t = t_new;
         y.copy_from_slice(&st.y_new);
-        rec.track_peaks(&lay, &st.end);
         if recompute {
+            // peaks of the state before it settles (a tube's trigger force); sample_at_step_end
+            // tracks the settled one
+            rec.track_peaks(&lay, &st.end);
             // a new regime can move the equilibrium of a massless chain at the same state (a
             // tube that has just triggered drops to its plateau): settle it at this instant
             for _ in 0..4 {
