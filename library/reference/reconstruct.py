@@ -148,9 +148,10 @@ def fit_hydraulic():
 
 # ------------------------------------------------------------------ deformation tube
 def tube_plateau(level: float):
-    """Plateau over the 400 mm deformation length: starts at `level`, flat (the paper: "a
-    constant load characteristic near 800 kN")."""
-    return [0.0, TUBE_LENGTH], [level, level]
+    """Force over the 400 mm deformation length: flat at `level` as far as the test shows it
+    (the paper: "a constant load characteristic near 800 kN" up to 180 mm), then rising linearly
+    to TUBE_SECOND_STAGE x `level` at the end of the stroke (untested; a calibration)."""
+    return [0.0, INTER_TUBE_STROKE, TUBE_LENGTH], [level, level, TUBE_SECOND_STAGE * level]
 
 
 def intermediate_rig(level: float, rubber: cs.RubberBuffer, t_end: float = 1.0):
@@ -171,7 +172,10 @@ def intermediate_rig(level: float, rubber: cs.RubberBuffer, t_end: float = 1.0):
 
 TUBE_K = 400e6  # N/m: elastic stiffness of the tube housing (stiff against the rubber)
 TUBE_TRIGGER = INTER_RUBBER_FORCE  # the tube starts (with its overshoot peak) at 867 kN
-END_TUBE_FACTOR = 1.15  # calibration: end-coupler tube force relative to the intermediate tube
+END_TUBE_FACTOR = 1.45  # calibration: end-coupler tube force relative to the intermediate tube
+# calibration: tube force at the end of its 400 mm stroke relative to the tested plateau (the
+# paper, §2.2: "depending on the design shape of the outer tube, the characteristic can be doubled")
+TUBE_SECOND_STAGE = 2.0
 BODY_YIELD = 8000e3  # N: end of the elastic range of the car-body end structure
 
 
@@ -289,8 +293,13 @@ Check: at 2.0 km/h the rig run gives stroke {st * 1e3:.2f} mm, peak {pk / 1e3:.1
     ]
     reasoning = f"""
 Elastic (housing) stiffness {TUBE_K / 1e6:.0f} kN/mm until the trigger force (the overshoot peak,
-867 kN where the intermediate-coupler test shows the tube starting), then a flat plateau over the
-400 mm deformation length; solid at its end (a design-limit exceedance).
+867 kN where the intermediate-coupler test shows the tube starting), then a flat plateau as far as
+the test shows it (180 mm), rising linearly to {TUBE_SECOND_STAGE:g} x the plateau at the end of the 400 mm
+deformation length; solid at its end (a design-limit exceedance). The rise beyond 180 mm is not
+tested: the paper (§2.2) says the tube characteristic "can be doubled" by the design of the outer
+tube, and a tube of constant force over 400 mm concentrates a train's crush on the two or three
+interfaces next to the impact (four tubes solid at 15 km/h), whereas the paper's 15 km/h run
+stays within 426-468 mm at about 1000 kN.
 """
     (out / "intermediate_tube.toml").write_text(
         f'''kind = "deformation_tube"
@@ -305,7 +314,8 @@ plateau = "tube_plateau.csv"
             f"""
 The plateau level {level / 1e3:.2f} kN was fitted (rig simulation of rubber + tube) so that the
 14.7 km/h test deforms the tube by 180 mm of its own stroke. Check: {p_max * 1e3:.2f} mm,
-peak force {peak / 1e3:.1f} kN.
+peak force {peak / 1e3:.1f} kN. The rise to {TUBE_SECOND_STAGE:g} x beyond 180 mm was chosen from a sweep
+(1.0, 1.3, 1.6, 1.8, 1.9, 2.0, 2.2, 2.5, 3.0) against Table 2 (15 km/h): see docs/paper-comparison.md.
 """,
         )
     )
@@ -327,8 +337,11 @@ scaled by {END_TUBE_FACTOR} in force (trigger and plateau).
 Calibration to the paper's train findings, not to a component test: with end tubes as weak as
 the intermediate ones, the two tubes where the trains meet are the first to go solid in the
 25 km/h case, whereas the paper reports the second car's tube exceeding its limit and the front
-couplers' hydraulic buffers barely stroking. The factor {END_TUBE_FACTOR} was chosen from a
-sweep of 1.0, 1.15, 1.3, 1.6 against Tables 2 and 3 (see docs/paper-comparison.md).
+couplers' hydraulic buffers barely stroking; and with end tubes weaker than the rubber buffer's
+solid force (about 1180 kN) the front rubber buffers would not go solid, as the paper says they do.
+The factor {END_TUBE_FACTOR} was chosen from a sweep of 1.0 to 2.0 (together with the tubes'
+second stage) against Table 2: it brings the 15 km/h final energy within 10 % (see
+docs/paper-comparison.md).
 """,
         )
     )

@@ -153,6 +153,72 @@ def findings_25kmh(s: dict[str, Any]) -> list[tuple[str, bool | None, str]]:
     return out
 
 
+@dataclass
+class BrakeBound:
+    """The least brake energy a train-to-train collision can end with, from momentum alone.
+
+    The standing train's friction is at most ``mu_max`` x its weight (``friction_n``), so the
+    momentum P0 of the moving train takes at least P0 / friction_n to remove and the centre of
+    mass of both trains (mass M) travels at least P0^2 / (2 M friction_n). The brakes work on the
+    standing train's travel, which is the centre of mass's travel less m_moving / M times the
+    closure D of the two trains' centres of mass (the couplers' compression, weighted by the
+    mass behind each interface). With constant friction and cars that slide only forward:
+
+        W_brakes >= P0^2 / (2 M) - friction_n * (m_moving / M) * D.
+
+    D cannot exceed ``closure_max_m``: every coupler element with a stroke limit (rubber,
+    hydraulic buffer, tube) fully used, which is generous (the rubber and hydraulic buffers
+    recover).
+    """
+
+    inelastic_j: float  # P0^2 / (2 M): the trains' kinetic energy at a common speed
+    friction_n: float
+    moving_share: float  # m_moving / M
+    closure_max_m: float
+    closure_run_m: float  # D at the end of the run
+
+    def least_brakes_j(self, closure_m: float) -> float:
+        return self.inelastic_j - self.friction_n * self.moving_share * closure_m
+
+    def closure_needed_m(self, brakes_j: float) -> float:
+        return (self.inelastic_j - brakes_j) / (self.friction_n * self.moving_share)
+
+
+def brake_bound(model: Any, s: dict[str, Any]) -> BrakeBound:
+    """The bound for a train-to-train model and its core summary (the moving train is the one
+    whose cars move at the start; the standing one is braked)."""
+    cars = {c.name: c for c in model.cars}
+    moving = {c.name for c in model.cars if c.velocity != 0.0}
+    standing = [c for c in model.cars if c.name not in moving]
+    m_a = sum(cars[n].mass for n in moving)
+    m_b = sum(c.mass for c in standing)
+    p0 = sum(cars[n].mass * cars[n].velocity for n in moving)
+    mu_max = max(
+        max(list(f.mu) + ([f.static_mu] if f.static_mu is not None else []))
+        for f in (model.friction[c.friction] for c in standing if c.braked)
+    )
+    friction_n = mu_max * model.gravity * sum(c.mass for c in standing if c.braked)
+    x = {c["name"]: c["final_displacement_m"] for c in s["cars"]}
+    closure_run = sum(cars[n].mass * x[n] for n in moving) / m_a - sum(c.mass * x[c.name] for c in standing) / m_b
+    # track order from rear to front: each interface joins `rear` to `front`
+    ahead = {i["rear"]: i["front"] for i in s["interfaces"]}
+    order = [next(n for n in cars if n not in ahead.values())]
+    while order[-1] in ahead:
+        order.append(ahead[order[-1]])
+    capacity: dict[str, float] = {}
+    for e in s["elements"]:
+        capacity[e["interface"]] = capacity.get(e["interface"], 0.0) + (e["capacity_m"] or 0.0)
+    closure_max = 0.0
+    behind_a = behind_b = 0.0
+    for name in order[:-1]:
+        behind_a += cars[name].mass if name in moving else 0.0
+        behind_b += cars[name].mass if name not in moving else 0.0
+        iface = f"{name}-{ahead[name]}"
+        closure_max += (behind_a / m_a - behind_b / m_b) * capacity.get(iface, 0.0)
+    total = m_a + m_b
+    return BrakeBound(p0 * p0 / (2 * total), friction_n, m_a / total, closure_max, closure_run)
+
+
 def _pct(ours: float, paper: float) -> str:
     if paper == 0:
         return "—"
@@ -183,7 +249,8 @@ def build(progress: Callable[[str], None] = lambda s: None) -> str:
         "- rubber loading curve through (52 mm, 867 kN): the rubber-only part of the intermediate-coupler test;",
         "- hydraulic buffer: c0 from the 280 kN peak at 2.0 km/h; the rise of the damping along the stroke (beta) fitted to the 51 mm stroke at 2.0 km/h; stroke capacity = 1.02 x the 5.6 km/h stroke;",
         "- tube plateau (824 kN) fitted so that the 14.7 km/h intermediate-coupler test deforms the tube by 180 mm of its own stroke;",
-        "- end-coupler tube = 1.15 x the intermediate tube in force, from a sweep (1.0, 1.15, 1.3, 1.6) against Tables 2 and 3 and the finding that the second car's tube, not the front one, exceeds its limit;",
+        "- tube force beyond the tested 180 mm: rising linearly to 2 x the plateau at the end of the 400 mm stroke (the paper: the characteristic \"can be doubled\" by the outer tube's design), from a sweep (1.0 to 3.0) against Table 2; a flat 400 mm plateau puts the whole 15 km/h crush on four interfaces, which go solid (about 3000 kN, 1157 mm) where the paper stays near 1000 kN and 426-468 mm;",
+        "- end-coupler tube = 1.45 x the intermediate tube in force, from a sweep (1.0 to 2.0) against Table 2 (it sets the 15 km/h final energy) and the finding that the front rubber buffers go solid (so the end tube must hold more than the rubber's solid force, about 1180 kN);",
         "- car-body end: elastic 200 kN/mm up to 8000 kN (the paper: collapse only under a very large load, linear at 25 km/h), from a sweep of the collapse force (1150, 2500, 6000, 8000 kN) against Tables 2 and 3;",
         "- car masses from the initial energies of Tables 2 and 3 (50.815 t and 47.124 t per car); friction 0.15 as the paper states.",
         "",
@@ -197,6 +264,7 @@ def build(progress: Callable[[str], None] = lambda s: None) -> str:
     progress("rig tests")
     for f in rig_facts():
         lines.append(f"| {f.what} | {f.paper} | {f.ours} | {f.unit} | {'yes' if f.ok else 'NO'} |")
+    heavy: Run | None = None
     for name, table, paper in [("verification_15kmh", "Table 2", PAPER_TABLE_2), ("heavy_collision_25kmh", "Table 3", PAPER_TABLE_3)]:
         progress(name)
         r = run(SCENARIOS / "paper" / f"{name}.toml")
@@ -210,19 +278,73 @@ def build(progress: Callable[[str], None] = lambda s: None) -> str:
         st = s["solver"]
         lines.append(f"Solver: {st['method']}, {st['steps']} steps, {st['rhs_evaluations']} evaluations, wall time {st['wall_time_s']:.2f} s.")
         if name == "heavy_collision_25kmh":
+            heavy = r
             lines += ["", "Findings of the paper (§3.5), checked on our run:", "", "| finding | reproduced | detail |", "| --- | --- | --- |"]
             for what, ok, detail in findings_25kmh(s):
                 lines.append(f"| {what} | {'—' if ok is None else 'yes' if ok else 'NO'} | {detail} |")
-    lines += [
-        "",
-        "## Reading the differences",
-        "",
+    assert heavy is not None
+    lines += ["", "## Reading the differences", ""] + _reading(heavy)
+    return "\n".join(lines)
+
+
+def _reading(heavy: Run) -> list[str]:
+    s = heavy.summary
+    b = brake_bound(heavy.scenario.model, s)
+    paper_w = PAPER_TABLE_3["brakes"] * 1e3
+    need, need10 = b.closure_needed_m(paper_w), b.closure_needed_m(1.1 * paper_w)
+    return [
         "Where a category misses its target the table says so; nothing here is tuned to hide it.",
-        "The train cases depend on data the paper does not give (the car-body curve, the end-coupler",
-        "tube, how the trains' couplers meet); see the open issue notes for the state of this calibration.",
+        "",
+        "**The 15 km/h case** (Table 2) meets the 10 % target for the couplers, the brakes and the",
+        "final energy after the calibration above. Its car-body figure (18 kJ) is not reached: our",
+        "bodies stay elastic. A body that yields at 15 km/h would yield more at 25 km/h, where every",
+        "interface force is higher, yet the paper's bodies take less there (3.2 kJ); no single",
+        "body curve gives both, and the calibration keeps the bodies elastic as the paper describes",
+        "them at 25 km/h (\"small and linear except in the cab\").",
+        "",
+        "**The 25 km/h case** (Table 3) misses on the couplers and the brakes, and no choice of",
+        "component data within the paper's facts can fix that. Momentum alone bounds the brakes'",
+        "share (`paper.BrakeBound`, tested exact on two cars with a rigid-plastic coupler): the",
+        f"standing train's friction (at most {b.friction_n / 1e3:.0f} kN at mu = 0.15) needs at least P0 / F",
+        "to take the moving train's momentum, the trains' centre of mass travels at least",
+        "P0^2 / (2 M F) meanwhile, and the brakes work on that travel less half the closure D of the",
+        "two trains' centres of mass (the couplers' compression weighted by the mass behind each",
+        "interface). So W_brakes >= P0^2 / (2 M) - F D / 2:",
+        "",
+        "| | value |",
+        "| --- | ---: |",
+        f"| P0^2 / (2 M): kinetic energy at a common speed | {b.inelastic_j / 1e3:.1f} kJ |",
+        f"| D with every rubber, hydraulic buffer and tube used to its limit | {b.closure_max_m:.2f} m |",
+        f"| least brake energy at that D | {b.least_brakes_j(b.closure_max_m) / 1e3:.1f} kJ |",
+        f"| D the paper's {PAPER_TABLE_3['brakes']:.1f} kJ needs | {need:.2f} m ({100 * need / b.closure_max_m:.0f} % of the limit) |",
+        f"| D needed to come within 10 % of it ({1.1 * PAPER_TABLE_3['brakes']:.1f} kJ) | {need10:.2f} m ({100 * need10 / b.closure_max_m:.0f} % of the limit) |",
+        f"| our run: D, brakes, bound at our D | {b.closure_run_m:.2f} m, {s['friction_j'] / 1e3:.1f} kJ, {b.least_brakes_j(b.closure_run_m) / 1e3:.1f} kJ |",
+        "",
+        "The paper's brake figure needs more compression than every coupler of both trains can give,",
+        "and even 10 % above it needs nearly every tube of both trains crushed to its end, against",
+        "the paper's own findings that the load concentrates near the impact and only the second",
+        "car's tube exceeds its limit. With the trains' masses from the initial energies and the",
+        "friction coefficient the paper states, Table 3's split between couplers and brakes is out",
+        "of reach of any reconstruction; we report it as not reproduced rather than bend a",
+        "component to it.",
+        "",
+        "**The front hydraulic buffers** stroke fully in our 25 km/h run, where the paper's barely",
+        "move. In series with the rubber and the tube, the hydraulic buffer carries the coupler's",
+        "force at whatever stroke speed its map gives for that force; the 5.6 km/h rig test (81.1 t",
+        "stopped within its stroke, about 1 MN on average) shows it gives way at forces below those",
+        "the front couplers carry at 25 km/h. It could only stay still if its force were read at the",
+        "coupler's total closing speed rather than its own stroke speed, which would break the",
+        "series equilibrium the engine solves.",
+        "",
+        "**At 5 s** our standing train still slides at up to "
+        + f"{max(c['final_speed_mps'] for c in s['cars']) * 3.6:.2f} km/h and the moving train's cars drift back at up to "
+        + f"{-min(c['final_speed_mps'] for c in s['cars']) * 3.6:.2f} km/h after rebounding (unbraked, they",
+        "keep their rebound speed), so the final energy is above the paper's 0.8 kJ and the \"all cars",
+        "stop\" row reads NO; the paper notes its collision was not complete at 5 s either. The flat-",
+        "plateau tubes of the previous calibration ended at 0.2 kJ but put 2752 kJ (+13 %) into the",
+        "15 km/h couplers; the second stage trades the one for the other.",
         "",
     ]
-    return "\n".join(lines)
 
 
 def main(out: str | os.PathLike[str] | None = None) -> int:

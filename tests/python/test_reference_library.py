@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import couplersim as cs
 from couplersim import paper
 from couplersim.scenario import load
 
@@ -73,10 +74,51 @@ def test_heavy_collision_energy_and_findings(heavy: paper.Run) -> None:
     assert found["the standing train's cars start one after another, behind the brakes"]
 
 
-def test_verification_case_initial_energy_and_balance() -> None:
+def test_verification_case_matches_table_2_where_calibrated() -> None:
     r = paper.run(REPO / "scenarios" / "paper" / "verification_15kmh.toml")
     e = paper.energy_kj(r.summary)
     assert e["initial"] == pytest.approx(paper.PAPER_TABLE_2["initial"], rel=1e-3)
     assert abs(e["balance_error_percent"]) < 0.01
-    # the trains end (nearly) at rest, as in the paper (4.3 kJ left)
-    assert e["final"] < 0.01 * e["initial"]
+    # calibrated (tube second stage, end-tube factor): within the issue's 10 % target; the
+    # car-body figure is not reached (docs/paper-comparison.md says why)
+    for k in ("buffers", "brakes", "final"):
+        assert e[k] == pytest.approx(paper.PAPER_TABLE_2[k], rel=0.10), k
+    b = paper.brake_bound(r.scenario.model, r.summary)
+    assert e["brakes"] * 1e3 >= b.least_brakes_j(b.closure_run_m)
+
+
+def test_brake_bound_is_exact_for_two_cars_and_a_rigid_plastic_coupler() -> None:
+    # a car at v0 into a braked car of the same mass through a constant-force crush F > friction:
+    # the crush runs until the speeds meet, then the pair slides to rest; the coupler takes
+    # E0 F / (2 F - Ff) and the brakes E0 (F - Ff) / (2 F - Ff), which is the bound at D
+    m, v0, crush, mu, g = 40e3, 5.0, 400e3, 0.15, 9.81
+    model = cs.TrainModel(
+        cars=[cs.Car("A1", m, velocity=v0), cs.Car("B1", m, braked=True, friction="f")],
+        interfaces=[cs.Interface("A1-B1", "A1", "B1", cs.Series(cs.Crush(crush, 1e11, name="crush")))],
+        friction={"f": cs.Friction(speed=[0.0, 10.0], mu=[mu, mu])},
+        gravity=g,
+    )
+    r = cs.simulate(model, t_end=6.0, rtol=1e-9, atol=1e-12)
+    s = r.summary
+    e0, ff = 0.5 * m * v0**2, mu * m * g
+    assert s["friction_j"] == pytest.approx(e0 * (crush - ff) / (2 * crush - ff), rel=1e-4)
+    closure = m * v0**2 / (2 * (2 * crush - ff))
+    assert s["elements"][0]["max_deflection_m"] == pytest.approx(closure, rel=1e-4)
+    b = paper.brake_bound(model, s)
+    assert b.inelastic_j == pytest.approx(e0 / 2)
+    assert s["friction_j"] == pytest.approx(b.least_brakes_j(closure), rel=1e-4)
+    # at rest, the crush element's elastic compression (under friction / 2) lets the unbraked
+    # car drift back at about 1 mm/s, which the final positions see
+    assert b.closure_run_m == pytest.approx(closure, rel=1e-2)
+    assert b.closure_max_m == 0.0  # a crush element has no stroke limit
+
+
+def test_table_3_brakes_need_more_closure_than_the_couplers_have(heavy: paper.Run) -> None:
+    # why the 25 km/h brake figure is out of reach (docs/paper-comparison.md): even within 10 %
+    # of it, the trains' centres of mass must close by more than 90 % of what every coupler
+    # element fully used allows, against the paper's finding that only the second car's tube
+    # exceeds its limit; our run respects the bound
+    b = paper.brake_bound(heavy.scenario.model, heavy.summary)
+    assert b.closure_needed_m(1.1 * paper.PAPER_TABLE_3["brakes"] * 1e3) > 0.9 * b.closure_max_m
+    assert b.least_brakes_j(b.closure_max_m) > paper.PAPER_TABLE_3["brakes"] * 1e3
+    assert heavy.summary["friction_j"] >= b.least_brakes_j(b.closure_run_m)
