@@ -287,6 +287,11 @@ def build(progress: Callable[[str], None] = lambda s: None) -> str:
     return "\n".join(lines)
 
 
+def _least_mean_friction(heavy: Run) -> float:
+    m = heavy.scenario.model
+    return sum(c.mass * c.velocity for c in m.cars) / heavy.scenario.options["t_end"]
+
+
 def _reading(heavy: Run) -> list[str]:
     s = heavy.summary
     b = brake_bound(heavy.scenario.model, s)
@@ -309,7 +314,9 @@ def _reading(heavy: Run) -> list[str]:
         "to take the moving train's momentum, the trains' centre of mass travels at least",
         "P0^2 / (2 M F) meanwhile, and the brakes work on that travel less half the closure D of the",
         "two trains' centres of mass (the couplers' compression weighted by the mass behind each",
-        "interface). So W_brakes >= P0^2 / (2 M) - F D / 2:",
+        "interface). So W_brakes >= P0^2 / (2 M) - F D / 2 for a constant coefficient (a coefficient",
+        "falling with speed changes little: the paper's trains are all but stopped at 5 s, so the",
+        f"friction must average at least P0 / 5 s = {_least_mean_friction(heavy) / 1e3:.0f} kN over the run):",
         "",
         "| | value |",
         "| --- | ---: |",
