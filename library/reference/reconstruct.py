@@ -315,7 +315,8 @@ plateau = "tube_plateau.csv"
 The plateau level {level / 1e3:.2f} kN was fitted (rig simulation of rubber + tube) so that the
 14.7 km/h test deforms the tube by 180 mm of its own stroke. Check: {p_max * 1e3:.2f} mm,
 peak force {peak / 1e3:.1f} kN. The rise to {TUBE_SECOND_STAGE:g} x beyond 180 mm was chosen from a sweep
-(1.0, 1.3, 1.6, 1.8, 1.9, 2.0, 2.2, 2.5, 3.0) against Table 2 (15 km/h): see docs/paper-comparison.md.
+(1.0, 1.3, 1.6, 1.8, 1.9, 2.0, 2.2, 2.5, 3.0) against Table 2 (15 km/h), made with
+sweep_train_calibration.py: see docs/paper-comparison.md.
 """,
         )
     )
@@ -340,7 +341,8 @@ the intermediate ones, the two tubes where the trains meet are the first to go s
 couplers' hydraulic buffers barely stroking; and with end tubes weaker than the rubber buffer's
 solid force (about 1180 kN) the front rubber buffers would not go solid, as the paper says they do.
 The factor {END_TUBE_FACTOR} was chosen from a sweep of 1.0 to 2.0 (together with the tubes'
-second stage) against Table 2: it brings the 15 km/h final energy within 10 % (see
+second stage, sweep_train_calibration.py) against Table 2: it brings the 15 km/h final energy
+within 10 % (see
 docs/paper-comparison.md).
 """,
         )
