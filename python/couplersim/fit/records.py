@@ -1,0 +1,292 @@
+"""Rig test records: reading and checking them.
+
+A record is one rig test — a test mass towed into the fixed rig wall through the component —
+as a CSV time series with units in the headers, and the test's facts as ``# key = value``
+comment lines (TOML) above the header::
+
+    # couplersim rig record
+    # mass_t = 20.5
+    # impact_speed_kmh = 7.0
+    # component = "rubber_buffer"
+    # force_sensor = "load cell at the rig wall, 2 kHz"
+    time_s,force_kN,displacement_mm,speed_kmh
+    -0.0200,0.41,0.012,7.01
+    ...
+
+The columns are ``time``, ``force``, ``displacement`` and (optional) ``speed``, each naming
+its unit as in the scenario format (``time_s``/``time_ms``, ``force_kN``/``force_N``,
+``displacement_mm``/``displacement_m``, ``speed_kmh``/``speed_mps``); the header is read by
+the scenario format's own CSV reader. Sign convention: force positive in compression,
+displacement positive in compression (the stroke of the component), speed positive towards
+the wall. A sensor mounted the other way round is declared with ``force_sign = -1`` (and
+``displacement_sign``, ``speed_sign``), never guessed. The format is docs/fitting.md.
+
+Bad records raise :class:`couplersim.scenario.ScenarioError` naming the file, the column,
+the data row and the value, and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..scenario._errors import MISSING, ScenarioError
+from ..scenario._fields import ColumnSpec, Field, Source, parse_toml_text, read_csv, read_table
+
+#: header keys of a record (the ``# key = value`` lines)
+RECORD_FIELDS: list[Field] = [
+    Field("mass", "mass", required=True, sign="positive", doc="test mass"),
+    Field("impact_speed", "speed", required=True, sign="positive", doc="speed of the test mass at impact"),
+    Field("component", None, "string", doc="what was tested (free text, e.g. rubber_buffer)"),
+    Field("test", None, "string", doc="test id"),
+    Field("date", None, "string"),
+    Field("rig", None, "string"),
+    Field("force_sensor", None, "string"),
+    Field("displacement_sensor", None, "string"),
+    Field("speed_sensor", None, "string"),
+    Field("notes", None, "any"),
+    Field("force_sign", None, "int", doc="+1 (default) or -1: the load cell reads tension positive"),
+    Field("displacement_sign", None, "int", doc="+1 (default) or -1"),
+    Field("speed_sign", None, "int", doc="+1 (default) or -1"),
+    Field("synthetic", None, "any", doc="generator settings of a synthetic record"),
+]
+
+_META = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*=(.*)$")
+_COLUMNS = ("time", "force", "displacement", "speed")
+_QUANTITY = {"time": "time", "force": "force", "displacement": "length", "speed": "speed"}
+
+#: a step longer than this many times the median sampling interval is a gap
+GAP_FACTOR = 3.0
+#: fewest samples a record must have
+MIN_SAMPLES = 50
+
+
+@dataclass
+class RigRecord:
+    """One rig test, in SI units: ``time`` (s), ``force`` (N), ``displacement`` (m) and
+    ``speed`` (m/s, or None when not measured), the test ``mass`` (kg) and ``impact_speed``
+    (m/s). ``meta`` holds the other header keys, ``warnings`` what the reader noticed but
+    accepted."""
+
+    file: Path | None
+    time: np.ndarray
+    force: np.ndarray
+    displacement: np.ndarray
+    speed: np.ndarray | None
+    mass: float
+    impact_speed: float
+    meta: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    #: the header of each column as written (with unit)
+    headers: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.file.stem if self.file is not None else str(self.meta.get("test", "record"))
+
+    @property
+    def dt(self) -> float:
+        return float(np.median(np.diff(self.time)))
+
+    @property
+    def sample_rate(self) -> float:
+        return 1.0 / self.dt
+
+    @property
+    def kinetic_energy(self) -> float:
+        return 0.5 * self.mass * self.impact_speed**2
+
+    def __repr__(self) -> str:
+        return (f"RigRecord({self.name!r}: {self.mass / 1e3:g} t at {self.impact_speed * 3.6:.3g} km/h, "
+                f"{len(self.time)} samples at {self.sample_rate:.0f} Hz)")
+
+
+def _header_meta(path: Path, text: str) -> tuple[dict[str, Any], Source, dict[str, int]]:
+    """The ``# key = value`` lines before the CSV header, parsed as TOML."""
+    toml_lines: list[str] = []
+    where: dict[str, int] = {}
+    for no, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if not s:
+            continue
+        if not s.startswith("#"):
+            break  # the header row: metadata only above it
+        m = _META.match(s)
+        if m:
+            toml_lines.append(f"{m.group(1)} ={m.group(2)}")
+            where[m.group(1)] = no
+    doc = parse_toml_text("\n".join(toml_lines), path) if toml_lines else {}
+    return doc, Source(path, None, path.parent), where
+
+
+def read_record(path: str | os.PathLike[str]) -> RigRecord:
+    """Read and check a rig record (CSV with ``# key = value`` header lines); see the module
+    docstring and docs/fitting.md. Raises :class:`ScenarioError` for a bad record."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ScenarioError(p, None, reason="the record does not exist", expected="an existing CSV rig record") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(p, None, reason=f"cannot be read ({e})", expected="a readable UTF-8 CSV file") from None
+
+    doc, src, lines = _header_meta(p, text)
+    try:
+        vals = read_table(src, (), doc, RECORD_FIELDS, what="record header")
+    except ScenarioError as e:
+        # the header keys live on comment lines: say which one
+        key = (e.key or "").split(".")[0].split("[")[0]
+        raise ScenarioError(
+            p, e.key, MISSING if e.missing else e.value, e.expected, reason=(e.reason or "") + (" (header lines '# key = value' above the CSV header)" if e.missing else ""),
+            line=lines.get(key), names=e.names or None, matches=e.matches or None,
+        ) from None
+    signs: dict[str, int] = {}
+    for c in ("force", "displacement", "speed"):
+        s = vals.get(f"{c}_sign")
+        if s is None:
+            s = 1
+        if s not in (1, -1):
+            raise ScenarioError(p, f"{c}_sign", s, "1 or -1", reason="a sign is +1 or -1", line=lines.get(f"{c}_sign"))
+        signs[c] = s
+
+    # the CSV header decides whether there is a speed column; the columns are then read by the
+    # scenario format's reader (units, unknown and missing columns, numbers)
+    header = None
+    for line in text.splitlines():
+        s = line.strip()
+        if s and not s.startswith("#"):
+            header = [h.strip() for h in s.split(",")]
+            break
+    has_speed = header is not None and any(h == "speed" or h.startswith("speed_") for h in header)
+    specs = [ColumnSpec(c, _QUANTITY[c]) for c in _COLUMNS if c != "speed" or has_speed]
+    cols, _ = read_csv(Source(None, None, p.parent), ("csv",), p.name, specs)
+    t = np.asarray(cols["time"].values, dtype=float)
+    f = signs["force"] * np.asarray(cols["force"].values, dtype=float)
+    x = signs["displacement"] * np.asarray(cols["displacement"].values, dtype=float)
+    v = signs["speed"] * np.asarray(cols["speed"].values, dtype=float) if has_speed else None
+    tc = cols["time"]
+
+    n = len(t)
+    if n < MIN_SAMPLES:
+        raise ScenarioError(p, tc.name, MISSING, f"at least {MIN_SAMPLES} samples", reason=f"only {n} data rows",
+                            subject=f"column '{tc.name}'")
+    dt = np.diff(t)
+    bad = np.nonzero(dt <= 0)[0]
+    if len(bad):
+        i = int(bad[0]) + 1
+        raise tc.error(i, f"a time after the previous row's {tc.raw[i - 1]}",
+                       reason="time must increase strictly (the record is not in time order, or a row is repeated)")
+    med = float(np.median(dt))
+    gaps = np.nonzero(dt > GAP_FACTOR * med)[0]
+    if len(gaps):
+        i = int(gaps[0]) + 1
+        raise tc.error(
+            i, f"samples every {med * 1e3:.4g} ms (the median interval)",
+            reason=f"a gap of {dt[i - 1] * 1e3:.4g} ms after the previous row ({tc.raw[i - 1]}): samples are missing; "
+            "a record must be sampled without gaps",
+        )
+    jitter = float(np.max(np.abs(dt - med)) / med)
+    warnings: list[str] = []
+    if jitter > 0.1:
+        warnings.append(f"{p}: sampling interval varies by up to {100 * jitter:.0f} % of {med * 1e3:.4g} ms")
+
+    # sign conventions: compression positive
+    fc = cols["force"]
+    fmax, fmin = float(f.max()), float(f.min())
+    if abs(fmin) > abs(fmax):
+        i = int(np.argmin(f))
+        raise fc.error(
+            i, "compression positive (the largest force of an impact test is compressive)",
+            reason=f"the force is mostly negative (down to {fmin / 1e3:.4g} kN, up to only {fmax / 1e3:.4g} kN): "
+            "the load cell reads compression negative; if so, declare it with '# force_sign = -1'",
+        )
+    xc = cols["displacement"]
+    xmax, xmin = float(x.max()), float(x.min())
+    if abs(xmin) > abs(xmax):
+        i = int(np.argmin(x))
+        raise xc.error(
+            i, "compression (stroke) positive",
+            reason=f"the displacement is mostly negative (down to {xmin * 1e3:.4g} mm, up to only {xmax * 1e3:.4g} mm): "
+            "declare a reversed sensor with '# displacement_sign = -1'",
+        )
+    if v is not None:
+        vc = cols["speed"]
+        head = v[: max(3, n // 20)]
+        v_head = float(np.median(head))
+        if v_head < 0:
+            raise vc.error(0, "speed positive towards the wall",
+                           reason=f"the test mass approaches at {v_head * 3.6:.3g} km/h: declare '# speed_sign = -1'")
+        v0 = float(vals["impact_speed"])
+        vmax = float(np.max(v))
+        if abs(vmax - v0) > 0.1 * v0:
+            warnings.append(f"{p}: the speed channel peaks at {vmax * 3.6:.3g} km/h, the header says "
+                            f"impact_speed {v0 * 3.6:.3g} km/h")
+    meta = {k: vals[k] for k in ("component", "test", "date", "rig", "force_sensor", "displacement_sensor",
+                                 "speed_sensor", "notes", "synthetic") if vals.get(k) is not None}
+    headers = {c: cols[c].name for c in cols}
+    return RigRecord(p, t, f, x, v, float(vals["mass"]), float(vals["impact_speed"]), meta, warnings, headers)
+
+
+def read_records(paths: list[str | os.PathLike[str]] | tuple[Any, ...]) -> list[RigRecord]:
+    """:func:`read_record` of each path; a folder stands for its ``*.csv`` files (sorted)."""
+    out: list[RigRecord] = []
+    for p in paths:
+        pp = Path(p)
+        if pp.is_dir():
+            files = sorted(pp.glob("*.csv"))
+            if not files:
+                raise ScenarioError(pp, None, reason="the folder holds no .csv record", expected="rig records (*.csv)")
+            out.extend(read_record(f) for f in files)
+        else:
+            out.append(read_record(pp))
+    if not out:
+        raise ScenarioError(None, "records", MISSING, "at least one rig record", reason="no records given")
+    return out
+
+
+def write_record(path: str | os.PathLike[str], time: np.ndarray, force: np.ndarray, displacement: np.ndarray,
+                 speed: np.ndarray | None, mass: float, impact_speed: float, meta: dict[str, Any] | None = None,
+                 comment: str = "") -> Path:
+    """Write a record in engineering units (``time_s,force_kN,displacement_mm[,speed_kmh]``)."""
+    p = Path(path)
+    lines = ["# couplersim rig record (docs/fitting.md)"]
+    for c in comment.splitlines():
+        lines.append("# " + c)
+    lines.append(f"# mass_t = {mass / 1e3:.6g}")
+    lines.append(f"# impact_speed_kmh = {impact_speed * 3.6:.6g}")
+    for k, val in (meta or {}).items():
+        lines.append(f"# {k} = {_inline(val)}")
+    cols = ["time_s", "force_kN", "displacement_mm"] + (["speed_kmh"] if speed is not None else [])
+    lines.append(",".join(cols))
+    for i in range(len(time)):
+        row = [f"{time[i]:.5f}", f"{force[i] / 1e3:.2f}", f"{displacement[i] * 1e3:.3f}"]
+        if speed is not None:
+            row.append(f"{speed[i] * 3.6:.3f}")
+        lines.append(",".join(row))
+    p.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return p
+
+
+def _inline(v: Any) -> str:
+    import json
+
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v) if isinstance(v, float) and math.isfinite(v) else str(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_inline(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_inline(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} in a record header")
+
+
+__all__ = ["RigRecord", "read_record", "read_records", "write_record", "RECORD_FIELDS"]

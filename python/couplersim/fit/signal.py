@@ -1,0 +1,162 @@
+"""Conditioning of rig signals: zero-offset removal and a zero-phase low-pass filter.
+
+Nothing here runs silently: :func:`condition` returns what it did (the offsets removed, the
+filter's cutoff and order, the impact time) so the fitted component's provenance can state it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..scenario._errors import MISSING as MISSING_VALUE
+from .records import RigRecord
+
+
+def butter2(cutoff_hz: float, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Second-order Butterworth low-pass (bilinear transform, pre-warped): (b, a)."""
+    wc = math.tan(math.pi * cutoff_hz / fs_hz)
+    k1 = math.sqrt(2.0) * wc
+    k2 = wc * wc
+    a0 = 1.0 + k1 + k2
+    b = np.array([k2, 2 * k2, k2]) / a0
+    a = np.array([1.0, 2 * (k2 - 1.0) / a0, (1.0 - k1 + k2) / a0])
+    return b, a
+
+
+def _lfilter(b: np.ndarray, a: np.ndarray, x: np.ndarray, zi_scale: float) -> np.ndarray:
+    # direct form II transposed, started in the steady state of the first value
+    y = np.empty_like(x)
+    # steady-state initial conditions for a constant input zi_scale (DC gain g = 1)
+    g = b.sum() / a.sum()
+    z1 = zi_scale * (g - b[0])
+    z2 = zi_scale * (b[2] - a[2] * g)
+    for n, xn in enumerate(x):
+        yn = b[0] * xn + z1
+        z1 = b[1] * xn - a[1] * yn + z2
+        z2 = b[2] * xn - a[2] * yn
+        y[n] = yn
+    return y
+
+
+def lowpass(x: np.ndarray, cutoff_hz: float, fs_hz: float, passes: int = 1) -> np.ndarray:
+    """Zero-phase low-pass: a 2nd-order Butterworth run forward and backward (``filtfilt``,
+    4th order in effect, -6 dB at ``cutoff_hz``), with odd reflection padding at both ends so
+    the ends do not ring. ``passes`` repeats it."""
+    x = np.asarray(x, dtype=float)
+    if cutoff_hz is None or cutoff_hz <= 0 or cutoff_hz >= 0.5 * fs_hz:
+        return x.copy()
+    b, a = butter2(cutoff_hz, fs_hz)
+    pad = min(len(x) - 1, max(12, int(3 * fs_hz / cutoff_hz)))
+    for _ in range(passes):
+        ext = np.concatenate([2 * x[0] - x[pad:0:-1], x, 2 * x[-1] - x[-2:-pad - 2:-1]])
+        y = _lfilter(b, a, ext, ext[0])
+        y = _lfilter(b, a, y[::-1], y[-1])[::-1]
+        x = y[pad:pad + len(x)]
+    return x
+
+
+@dataclass
+class Conditioned:
+    """A record after conditioning (SI): filtered force, displacement, stroke velocity; and
+    what was done to it (``report``)."""
+
+    record: RigRecord
+    time: np.ndarray
+    force: np.ndarray
+    displacement: np.ndarray
+    velocity: np.ndarray
+    #: force and displacement with only the offsets removed (no filter)
+    force_raw: np.ndarray
+    displacement_raw: np.ndarray
+    impact_index: int
+    report: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def contact(self) -> np.ndarray:
+        """Indices of the samples from the impact on."""
+        return np.arange(self.impact_index, len(self.time))
+
+
+#: the force threshold that marks the impact, as a share of the record's peak force
+IMPACT_THRESHOLD = 0.03
+
+
+def impact_index(force: np.ndarray, threshold: float = IMPACT_THRESHOLD) -> int:
+    """First sample at which the force exceeds ``threshold`` x its peak."""
+    peak = float(np.max(force))
+    idx = np.nonzero(force > threshold * peak)[0]
+    return int(idx[0]) if len(idx) else 0
+
+
+def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, min_pre_samples: int = 10) -> Conditioned:
+    """Remove the zero offsets of force and displacement (the mean of the pre-impact samples)
+    when ``zero``, low-pass all channels at ``cutoff_hz`` (None or 0: no filter), and compute
+    the stroke velocity (the speed channel where measured, else the derivative of the
+    filtered displacement). Raises :class:`ScenarioError` when the record has no pre-impact
+    part to take the offsets from (pass ``zero=False`` for records already zeroed)."""
+    from ..scenario._errors import ScenarioError
+
+    fs = rec.sample_rate
+    f0 = rec.force.astype(float)
+    x0 = rec.displacement.astype(float)
+    i_imp = impact_index(f0)
+    # pre-impact: everything before the force rises, less a safety margin of 2 ms
+    margin = max(1, int(round(0.002 * fs)))
+    pre = max(0, i_imp - margin)
+    report: dict[str, Any] = {"record": rec.name, "sample_rate_hz": round(fs, 3)}
+    if zero:
+        if pre < min_pre_samples:
+            raise ScenarioError(
+                rec.file, rec.headers.get("force", "force"), MISSING_VALUE, f"at least {min_pre_samples} samples before the impact",
+                reason=f"only {pre} samples before the force rises, so the zero offsets cannot be taken from the record; "
+                "record from before the impact, or fit with zero offsets off (--no-zero / zero=False) if it is already zeroed",
+                subject="the pre-impact part",
+            )
+        fo = float(np.mean(f0[:pre]))
+        xo = float(np.mean(x0[:pre]))
+        report.update(zero="mean of the pre-impact samples", pre_impact_samples=pre,
+                      force_offset_kN=round(fo / 1e3, 4), displacement_offset_mm=round(xo * 1e3, 4))
+        # the offset is re-detected on the zeroed signal so the impact threshold is unbiased
+        f0 = f0 - fo
+        x0 = x0 - xo
+        i_imp = impact_index(f0)
+    else:
+        report.update(zero="none (record taken as zeroed)")
+    if cutoff_hz:
+        f = lowpass(f0, cutoff_hz, fs)
+        x = lowpass(x0, cutoff_hz, fs)
+        report.update(filter=f"zero-phase 2nd-order Butterworth forward and backward (filtfilt), cutoff {cutoff_hz:g} Hz",
+                      cutoff_hz=float(cutoff_hz))
+    else:
+        f, x = f0.copy(), x0.copy()
+        report.update(filter="none", cutoff_hz=0.0)
+    if rec.speed is not None:
+        v = lowpass(rec.speed, cutoff_hz, fs) if cutoff_hz else rec.speed.astype(float).copy()
+        report["velocity"] = "speed channel"
+    else:
+        v = np.gradient(x, rec.time)
+        report["velocity"] = "derivative of the filtered displacement"
+    report["impact_time_s"] = float(rec.time[i_imp])
+    return Conditioned(rec, rec.time.astype(float), f, x, v, f0, x0, i_imp, report)
+
+
+def branches(c: Conditioned, *, end_force_share: float = 0.01) -> tuple[np.ndarray, np.ndarray, int]:
+    """Split the contact into the compression branch (from the impact to the largest
+    displacement) and the rebound branch (after it, while the force is above
+    ``end_force_share`` of the peak). Returns (compression indices, rebound indices, index of
+    the largest displacement)."""
+    i0 = c.impact_index
+    x = c.displacement
+    f = c.force
+    i_max = i0 + int(np.argmax(x[i0:]))
+    comp = np.arange(i0, i_max + 1)
+    peak = float(np.max(f))
+    after = np.arange(i_max, len(x))
+    low = np.nonzero(f[after] < end_force_share * peak)[0]
+    end = after[low[0]] if len(low) else len(x)
+    reb = np.arange(i_max, end)
+    return comp, reb, i_max
