@@ -92,11 +92,13 @@ def impact_index(force: np.ndarray, threshold: float = IMPACT_THRESHOLD) -> int:
     return int(idx[0]) if len(idx) else 0
 
 
-def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, min_pre_samples: int = 10) -> Conditioned:
+def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, split: bool = True,
+              min_pre_samples: int = 10) -> Conditioned:
     """Remove the zero offsets of force and displacement (the mean of the pre-impact samples)
     when ``zero``, low-pass all channels at ``cutoff_hz`` (None or 0: no filter), and compute
     the stroke velocity (the speed channel where measured, else the derivative of the
-    filtered displacement). Raises :class:`ScenarioError` when the record has no pre-impact
+    filtered displacement). ``split``: filter the approach and the contact separately (the
+    impact is a step in the force). Raises :class:`ScenarioError` when the record has no pre-impact
     part to take the offsets from (pass ``zero=False`` for records already zeroed)."""
     from ..scenario._errors import ScenarioError
 
@@ -126,16 +128,24 @@ def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, min
         i_imp = impact_index(f0)
     else:
         report.update(zero="none (record taken as zeroed)")
+    def filt(y: np.ndarray) -> np.ndarray:
+        # the impact is a step (a hydraulic buffer's force jumps to F(0, v0)): filter the
+        # approach and the contact separately so the filter does not smear it
+        if not split or i_imp < 3 or len(y) - i_imp < 3:
+            return lowpass(y, cutoff_hz, fs)  # type: ignore[arg-type]
+        return np.concatenate([lowpass(y[:i_imp], cutoff_hz, fs), lowpass(y[i_imp:], cutoff_hz, fs)])  # type: ignore[arg-type]
+
     if cutoff_hz:
-        f = lowpass(f0, cutoff_hz, fs)
-        x = lowpass(x0, cutoff_hz, fs)
-        report.update(filter=f"zero-phase 2nd-order Butterworth forward and backward (filtfilt), cutoff {cutoff_hz:g} Hz",
+        f = filt(f0)
+        x = filt(x0)
+        report.update(filter=f"zero-phase 2nd-order Butterworth forward and backward (filtfilt), cutoff {cutoff_hz:g} Hz"
+                      + (", before and after the impact separately" if split else ""),
                       cutoff_hz=float(cutoff_hz))
     else:
         f, x = f0.copy(), x0.copy()
         report.update(filter="none", cutoff_hz=0.0)
     if rec.speed is not None:
-        v = lowpass(rec.speed, cutoff_hz, fs) if cutoff_hz else rec.speed.astype(float).copy()
+        v = filt(rec.speed.astype(float)) if cutoff_hz else rec.speed.astype(float).copy()
         report["velocity"] = "speed channel"
     else:
         v = np.gradient(x, rec.time)
