@@ -2,7 +2,8 @@
 
 Subcommands: ``run`` (simulate a scenario file into a results folder), ``validate`` (check a
 scenario file), ``schema`` (print the JSON Schema of scenario files), ``example`` (the built-in
-example), ``paper-table`` (the paper's comparison table), ``bench`` (the benchmark suite).
+example), ``paper-table`` (the paper's comparison table), ``bench`` (the benchmark suite),
+``fit`` (a component model from rig test records).
 
 Exit codes: 0 success, 1 the run failed (stopped early, cancelled, internal error), 2 bad
 input (bad arguments, an invalid scenario or model, an existing results folder).
@@ -351,6 +352,62 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return int(bench.main(out=out, quick=args.quick, repeat=args.repeat, runs=args.runs, argv=argv))
 
 
+# --------------------------------------------------------------------------- fit (issue 7)
+
+
+def _cmd_fit(args: argparse.Namespace) -> int:
+    from . import fit as cfit
+
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise BadInput(f"--out must name a library item file ending in .toml, got '{out}'")
+    for p in (out, out.with_suffix(".csv")):
+        if p.exists() and not args.force:
+            raise BadInput(f"'{p}' exists; use --force to replace it")
+    for r in args.records:
+        if not Path(r).exists():
+            raise BadInput(f"record '{r}' not found")
+    records = cfit.read_records(args.records)
+    for r in records:
+        for w in r.warnings:
+            print(f"couplersim: warning: {w}", file=sys.stderr)
+    opts: dict[str, Any] = {"cutoff_hz": args.cutoff_hz if args.cutoff_hz is not None else cfit.DEFAULT_CUTOFF_HZ[args.kind],
+                            "zero": not args.no_zero, "name": out.stem}
+    if args.kind == "deformation_tube":
+        if args.series:
+            from .scenario import Library
+
+            lib = Library([str(Path(args.series).parent)], env=False, reference=False)
+            node = lib.node(Path(args.series).stem)
+            opts["series"] = list(getattr(node, "members", [node]))
+        if args.length_mm:
+            opts["length"] = args.length_mm / 1e3
+    elif args.series or args.length_mm:
+        raise BadInput("--series and --length-mm apply to deformation_tube only")
+    if args.kind == "hydraulic_buffer" and args.v_max_mps:
+        opts["v_max"] = args.v_max_mps
+    f = cfit.fit(args.kind, records, **opts)
+    plots = Path(args.plots) if args.plots else out.with_name(out.stem + "_fit")
+    v = cfit.validate_fit(f, plots=None if args.no_plots else plots)
+    path = cfit.write_component(f, out, validation=v, overwrite=args.force)
+    print(f"couplersim fit {args.kind}: {len(records)} record(s), filter {opts['cutoff_hz']:g} Hz, "
+          f"zero offsets {'off' if args.no_zero else 'from the pre-impact samples'}")
+    for c in f.report["conditioning"]:
+        if "force_offset_kN" in c:
+            print(f"  {c['record']}: offsets removed {c['force_offset_kN']:+.3f} kN, {c['displacement_offset_mm']:+.4f} mm")
+    summary = {k: v_ for k, v_ in f.report.items() if k.endswith(("_kN", "_mm", "_kN_per_mm", "_kN_s_per_m", "_kN_per_m"))}
+    print("  " + ", ".join(f"{k} {v_}" for k, v_ in summary.items()))
+    print()
+    print("validation (each rig test re-simulated with the fitted component):")
+    print(v.table())
+    if v.plots:
+        print(f"\noverlay plots: {plots}/ ({len(v.plots)} PNG)")
+    print(f"component written to {path} (+ {path.with_suffix('.csv').name})")
+    if args.json:
+        _write_atomic(Path(args.json), json.dumps({"report": f.report, "validation": v.as_dict()}, indent=2, default=float) + "\n")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -473,6 +530,37 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--repeat", type=_count, metavar="N", help="timed runs per case, the median is reported (default 3; --quick: 1)")
     be.add_argument("--runs", type=_count, metavar="N", help="size of the B4 batch (default 1000; --quick: 20)")
     be.set_defaults(func=_cmd_bench)
+
+    fi = _sub(
+        sub,
+        "fit",
+        "build a component model from rig test records",
+        "Reads RECORDS (CSV rig records, or folders of them; format in docs/fitting.md), removes\n"
+        "the zero offsets (pre-impact samples), low-pass filters them (zero-phase, --cutoff-hz),\n"
+        "fits a component of KIND, re-simulates every rig test with it and prints the fit\n"
+        "(peak force, stroke, energy, RMS force error along the stroke), writes overlay plots\n"
+        "and the component as a library item (TOML + CSV, with its provenance).",
+        [
+            "couplersim fit rubber_buffer library/rig_records/rubber_buffer --out mylib/rubber.toml",
+            "couplersim fit hydraulic_buffer library/rig_records/hydraulic_buffer --out mylib/hydraulic.toml --cutoff-hz 80",
+            "couplersim fit deformation_tube library/rig_records/intermediate_coupler --series mylib/rubber.toml --out mylib/tube.toml",
+            "couplersim fit car_body library/rig_records/car_body --out mylib/body.toml",
+        ],
+    )
+    fi.add_argument("kind", choices=["rubber_buffer", "hydraulic_buffer", "deformation_tube", "car_body"], metavar="KIND",
+                    help="rubber_buffer, hydraulic_buffer, deformation_tube or car_body")
+    fi.add_argument("records", nargs="+", metavar="RECORDS", help="rig record CSV files or folders of them")
+    fi.add_argument("--out", required=True, metavar="COMPONENT.toml", help="library item to write (its CSV goes next to it)")
+    fi.add_argument("--cutoff-hz", type=float, metavar="HZ", help="low-pass cutoff (0: no filter; default per kind: rubber 200, hydraulic 100, tube and car body 1000)")
+    fi.add_argument("--no-zero", action="store_true", help="do not remove zero offsets (records already zeroed)")
+    fi.add_argument("--series", metavar="ITEM.toml", help="deformation_tube: a known item the records were taken through (e.g. the fitted rubber buffer)")
+    fi.add_argument("--length-mm", type=_positive, metavar="MM", help="deformation_tube: design length to extend the plateau to (untested)")
+    fi.add_argument("--v-max-mps", type=_positive, metavar="V", help="hydraulic_buffer: top of the map's velocity grid (default: the highest impact speed)")
+    fi.add_argument("--plots", metavar="DIR", help="folder for the overlay PNGs (default: <out stem>_fit next to --out)")
+    fi.add_argument("--no-plots", action="store_true", help="no plots")
+    fi.add_argument("--json", metavar="FILE", help="also write the fit report and validation as JSON")
+    fi.add_argument("--force", action="store_true", help="replace an existing item")
+    fi.set_defaults(func=_cmd_fit)
     return p
 
 

@@ -268,8 +268,9 @@ def fit_hydraulic_buffer(
       less is tested at long strokes) it continues linearly through the two highest tested
       points (the extension, marked in ``Fit.tested`` and in the map plot). Beyond ``v_max``
       the element's ``extrapolation`` (default linear) continues it.
-    * The map covers the strokes tested; its last column is continued linearly to the
-      capacity, ``capacity`` if given, else the largest stroke tested plus ``stroke_margin``
+    * The map covers the strokes tested (a stroke node no record moves through keeps the
+      damping part of the node before it); its last column is continued to the capacity
+      (damping part held, gas spring continued), ``capacity`` if given, else the largest stroke tested plus ``stroke_margin``
       (5 %; the records do not show the end stop): solid beyond.
     * Return damping: least squares of F = F_static(s) + c v over the return stroke (v < 0);
       ``return_damping`` overrides it."""
@@ -315,6 +316,11 @@ def fit_hydraulic_buffer(
             if n1[0] >= 2 and np.isfinite(fv[0]) and np.isfinite(vv[0]) and vv[0] > 0.02 * vmax:
                 pts_v.append(float(vv[0]))
                 pts_f.append(float(fv[0]))
+        if len(pts_v) < 2 and i > 0:
+            # no record moves at this stroke (the end of the longest test): the damping part of
+            # the previous stroke, on the static force here
+            F[:, i] = static[i] + (F[:, i - 1] - static[i - 1])
+            continue
         order = np.argsort(pts_v)
         pv, pf = np.array(pts_v)[order], isotonic(np.array(pts_f)[order])
         vtop = float(pv[-1])
@@ -327,8 +333,8 @@ def fit_hydraulic_buffer(
                 F[j, i] = pf[-1] + max(slope, 0.0) * (vj - vtop)
     cap_out = float(capacity) if capacity else cap * (1.0 + stroke_margin)
     if cap_out > cap * (1.0 + 1e-9):
-        ext = F[:, -1] + (F[:, -1] - F[:, -2]) / (strokes[-1] - strokes[-2]) * (cap_out - strokes[-1])
-        F = np.column_stack([F, np.maximum(ext, F[:, -1])])
+        ext = F[:, -1] + k_gas * (cap_out - strokes[-1])  # the damping part held, the gas spring continued
+        F = np.column_stack([F, ext])
         tested = np.column_stack([tested, np.zeros(len(vel), dtype=bool)])
         strokes = np.append(strokes, cap_out)
     step = 1e-4 * max(1.0, float(F.max()))
