@@ -1,0 +1,150 @@
+"""Issue 7: the rig record reader says clearly what is wrong with a bad record."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from couplersim import fit as F
+from couplersim.scenario import ScenarioError
+
+GOOD = Path(__file__).resolve().parents[2] / "library" / "rig_records" / "rubber_buffer" / "rubber_buffer_2.3kmh.csv"
+
+
+def _edit(tmp_path: Path, fn, name: str = "rec.csv") -> Path:  # type: ignore[no-untyped-def]
+    lines = GOOD.read_text().splitlines()
+    out = tmp_path / name
+    out.write_text("\n".join(fn(lines)) + "\n")
+    return out
+
+
+def _header_index(lines: list[str]) -> int:
+    return next(i for i, l in enumerate(lines) if l and not l.startswith("#"))
+
+
+def test_good_record() -> None:
+    r = F.read_record(GOOD)
+    assert r.mass == 20500.0 and abs(r.impact_speed - 2.3 / 3.6) < 1e-12
+    assert r.headers == {"time": "time_s", "force": "force_kN", "displacement": "displacement_mm", "speed": "speed_kmh"}
+    assert abs(r.sample_rate - 4000.0) < 1e-6 and not r.warnings
+
+
+def test_other_units_are_accepted(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        out = lines[:h] + ["time_ms,force_N,displacement_m,speed_mps"]
+        for l in lines[h + 1:]:
+            t, f, x, v = (float(c) for c in l.split(","))
+            out.append(f"{t * 1e3:.3f},{f * 1e3:.1f},{x / 1e3:.6f},{v / 3.6:.5f}")
+        return out
+
+    a, b = F.read_record(GOOD), F.read_record(_edit(tmp_path, fn))
+    assert np.allclose(a.time, b.time) and np.allclose(a.force, b.force) and np.allclose(a.displacement, b.displacement, atol=1e-9)
+
+
+def test_wrong_unit(tmp_path: Path) -> None:
+    p = _edit(tmp_path, lambda L: [l.replace("force_kN", "force_mm") for l in L])
+    with pytest.raises(ScenarioError) as e:
+        F.read_record(p)
+    assert e.value.key == "force_mm" and "'mm' is not a unit of force" in str(e.value) and str(p) in str(e.value)
+    assert "force_kN or force_N" in str(e.value)
+
+
+def test_unknown_unit(tmp_path: Path) -> None:
+    p = _edit(tmp_path, lambda L: [l.replace("force_kN", "force_lbf") for l in L])
+    with pytest.raises(ScenarioError, match="unknown column") as e:
+        F.read_record(p)
+    assert e.value.key == "force_lbf"
+
+
+def test_missing_column(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        return [",".join(l.split(",")[:1] + l.split(",")[2:]) if not l.startswith("#") else l for l in lines]
+
+    with pytest.raises(ScenarioError, match="the column for force is missing") as e:
+        F.read_record(_edit(tmp_path, fn))
+    assert "force_kN or force_N" in str(e.value)
+
+
+def test_non_monotonic_time(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        lines[h + 101], lines[h + 102] = lines[h + 102], lines[h + 101]
+        return lines
+
+    with pytest.raises(ScenarioError, match="time must increase strictly") as e:
+        F.read_record(_edit(tmp_path, fn))
+    assert e.value.row == 102 and e.value.key == "time_s" and e.value.line is not None
+
+
+def test_gap_in_sampling(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        return lines[: h + 200] + lines[h + 210:]
+
+    with pytest.raises(ScenarioError, match="a gap of 2.75 ms") as e:
+        F.read_record(_edit(tmp_path, fn))
+    assert e.value.row == 200 and "samples are missing" in str(e.value)
+
+
+def test_reversed_force_sign_is_named_and_can_be_declared(tmp_path: Path) -> None:
+    def flip(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        out = lines[:h + 1]
+        for l in lines[h + 1:]:
+            c = l.split(",")
+            c[1] = f"{-float(c[1]):.2f}"
+            out.append(",".join(c))
+        return out
+
+    p = _edit(tmp_path, flip)
+    with pytest.raises(ScenarioError, match="force_sign = -1") as e:
+        F.read_record(p)
+    assert e.value.key == "force_kN" and "mostly negative" in str(e.value)
+    q = _edit(tmp_path, lambda L: ["# force_sign = -1"] + flip(L), "declared.csv")
+    assert np.allclose(F.read_record(q).force, F.read_record(GOOD).force)
+
+
+def test_missing_mass(tmp_path: Path) -> None:
+    p = _edit(tmp_path, lambda L: [l for l in L if not l.startswith("# mass_t")])
+    with pytest.raises(ScenarioError) as e:
+        F.read_record(p)
+    assert e.value.key == "mass" and "mass_t or mass_kg" in str(e.value) and "header lines" in str(e.value)
+
+
+def test_header_key_without_unit(tmp_path: Path) -> None:
+    p = _edit(tmp_path, lambda L: [l.replace("# impact_speed_kmh", "# impact_speed") for l in L])
+    with pytest.raises(ScenarioError, match="impact_speed_kmh or impact_speed_mps") as e:
+        F.read_record(p)
+    assert e.value.line is not None
+
+
+def test_not_a_number(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        c = lines[h + 5].split(",")
+        c[2] = "n/a"
+        lines[h + 5] = ",".join(c)
+        return lines
+
+    with pytest.raises(ScenarioError, match="not a number") as e:
+        F.read_record(_edit(tmp_path, fn))
+    assert e.value.row == 5 and e.value.value == "n/a"
+
+
+def test_no_pre_impact_part(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        return lines[: h + 1] + lines[h + 81:]  # the 20 ms before the impact cut off
+
+    r = F.read_record(_edit(tmp_path, fn))
+    with pytest.raises(ScenarioError, match="zero offsets cannot be taken"):
+        F.condition(r, 200.0)
+    F.condition(r, 200.0, zero=False)  # explicitly off: accepted
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="does not exist"):
+        F.read_record(tmp_path / "none.csv")
