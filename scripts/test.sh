@@ -6,6 +6,18 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 ./scripts/setup.sh
 
+# pdftoppm (Debian poppler-utils) renders the report PDF in tests/python/test_report.py
+if ! command -v pdftoppm >/dev/null 2>&1; then
+    echo "[test] installing poppler-utils (pdftoppm) with apt-get" >&2
+    if command -v apt-get >/dev/null 2>&1; then
+        export DEBIAN_FRONTEND=noninteractive
+        apt-get install -y -q poppler-utils >&2 || { apt-get update -q >&2 && apt-get install -y -q poppler-utils >&2; } ||
+            echo "[test] warning: could not install poppler-utils; the PDF rendering test will fail" >&2
+    else
+        echo "[test] warning: pdftoppm missing and no apt-get; the PDF rendering test will fail" >&2
+    fi
+fi
+
 # the build environment maturin uses, so cargo shares pyo3's build configuration with it
 # instead of rebuilding pyo3 (and again at the next setup)
 export VIRTUAL_ENV="$(pwd)/.venv"
