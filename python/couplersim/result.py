@@ -52,6 +52,7 @@ class Result:
     * ``summary`` — end figures (dict), with the solver statistics under ``"solver"`` and the
       events under ``"events"``
     * ``events`` — table of ``time_s``, ``kind``, ``where``
+    * ``plot`` — the plots of :mod:`couplersim.plots` (matplotlib figures)
     """
 
     def __init__(self, raw: dict[str, Any], model: Any = None, options: dict[str, Any] | None = None) -> None:
@@ -160,6 +161,17 @@ class Result:
         df = pd.DataFrame(dict(zip(range(len(data)), data.values())), index=self._index())
         df.columns = cols
         return df
+
+    # ------------------------------------------------------------------ plots
+
+    @cached_property
+    def plot(self) -> Any:
+        """Plots of this run as matplotlib figures (:class:`couplersim.plots.PlotAccessor`):
+        ``result.plot.force_stroke("A1-B1")``, ``.force_stroke_grid()``, ``.speeds()``,
+        ``.energy()``, ``.interface_forces()``, ``.force_heatmap()``, ``.accelerations()``."""
+        from .plots import PlotAccessor
+
+        return PlotAccessor(self)
 
     # ------------------------------------------------------------------ conveniences
 

@@ -23,6 +23,14 @@ row per sample and item, each item's samples contiguous and in time order):
   components inline, SI keys, the solver options actually used): ``couplersim run`` on it
   repeats the run without the library
 * ``model.json`` — the resolved model in the core's JSON form
+* ``report.html``, ``report.pdf``, ``plots/*.png`` — the report (:mod:`couplersim.report`),
+  when ``write_results(..., report=True)`` (``couplersim run`` does, unless ``--no-report``)
+
+``summary.json`` holds the crashworthiness assessment under ``assessment``
+(:mod:`couplersim.assessment`). The report is made from the folder's own tables inside the
+temporary folder, before it is renamed into place. If the report fails, the results are kept
+(complete, with a warning in ``summary.json`` and no report files) and :class:`ReportFailed`
+is raised after the folder is in place, so the caller can say so and exit non-zero.
 
 CSV files have a header and write floats with 9 significant digits; the Parquet files hold the
 same values at full precision.
@@ -54,6 +62,19 @@ TABLES = ("cars", "interfaces", "elements", "energy")
 _kJ = u.kJ
 _mm = u.mm
 _kN = u.kN
+
+
+class ReportFailed(RuntimeError):
+    """The results folder was written but its report could not be made (``path``: the
+    complete results folder; ``error``: what went wrong)."""
+
+    def __init__(self, path: Path, error: BaseException) -> None:
+        super().__init__(
+            f"results written to '{path}', but the report failed: {type(error).__name__}: {error} "
+            f"(run 'couplersim report {path}' to retry)"
+        )
+        self.path = path
+        self.error = error
 
 
 class ResultsExistError(FileExistsError):
@@ -254,9 +275,16 @@ def _run_warnings(summary: Mapping[str, Any]) -> list[str]:
     return out
 
 
-def build_summary(result: Result, scenario: Any = None) -> dict[str, Any]:
+def build_summary(
+    result: Result,
+    scenario: Any = None,
+    tables: Mapping[str, pd.DataFrame] | None = None,
+    decel_limit_g: float | None = None,
+) -> dict[str, Any]:
     """The ``summary.json`` content of ``result``: the core's end figures converted from SI to
-    engineering units (kJ, kN, mm, km/h, g), with the scenario's identity and warnings.
+    engineering units (kJ, kN, mm, km/h, g), with the scenario's identity, warnings and the
+    crashworthiness ``assessment`` (:func:`couplersim.assessment.assess` with
+    ``decel_limit_g``, default 5 g; from ``tables`` when given, else built here).
 
     ``scenario`` is a :class:`couplersim.scenario.Scenario` (or anything with ``name``,
     ``title``, ``file`` and ``warnings``), or None for a model built in code."""
@@ -360,7 +388,7 @@ def build_summary(result: Result, scenario: Any = None) -> dict[str, Any]:
 
     t = result.time
     duration = result.options.get("t_end", float(t[-1]) if t.size else 0.0)
-    return {
+    out = {
         "schema_version": RESULTS_SCHEMA_VERSION,
         "couplersim_version": _version(),
         "scenario": scen,
@@ -375,6 +403,13 @@ def build_summary(result: Result, scenario: Any = None) -> dict[str, Any]:
         "events": events,
         "warnings": warnings,
     }
+    from .assessment import DEFAULT_DECEL_LIMIT_G, assess
+
+    tabs = tables if tables is not None else {"cars": cars_table(result), "elements": elements_table(result)}
+    out["assessment"] = assess(
+        out, tabs["cars"], tabs.get("elements"), DEFAULT_DECEL_LIMIT_G if decel_limit_g is None else decel_limit_g
+    )
+    return out
 
 
 def _version() -> str:
@@ -476,7 +511,23 @@ def _explicit_scenario(result: Result, scenario: Any) -> str | None:
     )
 
 
-def _fill(folder: Path, result: Result, scenario: Any) -> None:
+def _write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
+    text = json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    path = folder / "summary.json"
+    tmp = folder / f".summary.json.tmp-{os.getpid()}"
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _fill(
+    folder: Path, result: Result, scenario: Any, report: bool = False, decel_limit_g: float | None = None
+) -> BaseException | None:
+    """Write the folder's files; returns the report's error (the results are complete then)
+    or None."""
     extra_warnings: list[str] = []
     try:
         explicit = _explicit_scenario(result, scenario)
@@ -485,9 +536,10 @@ def _fill(folder: Path, result: Result, scenario: Any) -> None:
         extra_warnings.append(f"scenario_explicit.toml was not written: {type(e).__name__}: {e}")
     if explicit is not None:
         (folder / "scenario_explicit.toml").write_text(explicit, encoding="utf-8")
-    summary = build_summary(result, scenario)
+    tabs = tables(result)
+    summary = build_summary(result, scenario, tables=tabs, decel_limit_g=decel_limit_g)
     summary["warnings"].extend(extra_warnings)
-    for stem, df in tables(result).items():
+    for stem, df in tabs.items():
         _write_table(df, folder, stem)
     write_csv(result.events, folder / "events.csv")
     mj = _model_json(result)
@@ -496,9 +548,21 @@ def _fill(folder: Path, result: Result, scenario: Any) -> None:
     src = _attr(scenario, "file")
     if src is not None and Path(src).is_file():
         shutil.copyfile(src, folder / "scenario.toml")
-    (folder / "summary.json").write_text(
-        json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n", encoding="utf-8"
-    )
+    _write_summary(folder, summary)
+    if not report:
+        return None
+    from . import report as _report
+    from .plots import RunData
+
+    data = RunData.from_tables(summary, tabs, result.events, result.model, label=folder.name, folder=folder)
+    try:
+        _report.write_report(data, folder)
+    except Exception as e:  # keep the results; say so in the summary and to the caller
+        _report.remove_report(folder)
+        summary["warnings"].append(f"the report was not written: {type(e).__name__}: {e}")
+        _write_summary(folder, summary)
+        return e
+    return None
 
 
 def temp_path(out_dir: Path, tag: str = "tmp") -> Path:
@@ -572,12 +636,22 @@ def check_target(out_dir: str | os.PathLike[str], force: bool = False) -> Path:
     return out
 
 
-def write_results(result: Result, scenario: Any, out_dir: str | os.PathLike[str], force: bool = False) -> Path:
+def write_results(
+    result: Result,
+    scenario: Any,
+    out_dir: str | os.PathLike[str],
+    force: bool = False,
+    report: bool = False,
+    decel_limit_g: float | None = None,
+) -> Path:
     """Write the results folder of ``result`` to ``out_dir`` atomically and return its path.
 
     Raises :class:`ResultsExistError` (a ``FileExistsError``) when ``out_dir`` exists and
     ``force`` is false; nothing is written then. With ``force`` an existing folder is replaced
-    only once the new one is complete. On any error nothing is left behind."""
+    only once the new one is complete. On any error nothing is left behind. With ``report``
+    the report (HTML, PDF, plots) is written into the folder before it is renamed into place;
+    if only the report fails, the complete results are put in place and :class:`ReportFailed`
+    is raised. ``decel_limit_g``: the assessment's deceleration limit (default 5 g)."""
     out = check_target(out_dir, force)
     created = _make_parents(out.parent)
     remove_stale_temps(out)
@@ -587,7 +661,7 @@ def write_results(result: Result, scenario: Any, out_dir: str | os.PathLike[str]
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir()
-        _fill(tmp, result, scenario)
+        report_error = _fill(tmp, result, scenario, report, decel_limit_g)
         if out.exists():
             check_target(out, force)  # it may have appeared while we wrote
             if old.exists():
@@ -605,12 +679,15 @@ def write_results(result: Result, scenario: Any, out_dir: str | os.PathLike[str]
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_empty(created)
         raise
+    if report_error is not None:
+        raise ReportFailed(out, report_error) from report_error
     return out
 
 
 __all__ = [
     "RESULTS_SCHEMA_VERSION",
     "ResultsExistError",
+    "ReportFailed",
     "build_summary",
     "write_results",
     "check_target",
