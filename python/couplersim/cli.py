@@ -2,7 +2,8 @@
 
 Subcommands: ``run`` (simulate a scenario file into a results folder), ``validate`` (check a
 scenario file), ``schema`` (print the JSON Schema of scenario files), ``example`` (the built-in
-example), ``paper-table`` (the paper's comparison table), ``bench`` (the benchmark suite).
+example), ``paper-table`` (the paper's comparison table), ``bench`` (the benchmark suite),
+``report`` (HTML/PDF report of a results folder), ``compare`` (overlay and tabulate runs).
 
 Exit codes: 0 success, 1 the run failed (stopped early, cancelled, internal error), 2 bad
 input (bad arguments, an invalid scenario or model, an existing results folder).
@@ -154,7 +155,7 @@ def _run(args: argparse.Namespace) -> int:
     import couplersim
 
     from .progress import ProgressBar
-    from .results import check_target, write_results
+    from .results import ReportFailed, check_target, write_results
 
     scenario = _load(args.scenario)
     options = dict(getattr(scenario, "options", None) or {})
@@ -176,7 +177,11 @@ def _run(args: argparse.Namespace) -> int:
         raise
     bar.finish(float(result.time[-1]) if result.n_samples else t_end)
 
-    path = write_results(result, scenario, out, force=args.force)
+    try:
+        path = write_results(result, scenario, out, force=args.force, report=not args.no_report, decel_limit_g=args.decel_limit_g)
+    except ReportFailed as e:  # the results are complete and in place; only the report is missing
+        _err(str(e))
+        return EXIT_FAILED
     if not args.quiet:
         s = result.summary
         st = s["solver"]
@@ -196,7 +201,32 @@ def _run(args: argparse.Namespace) -> int:
         if exceeded:
             print(f"elements beyond their capacity: {', '.join(exceeded)}")
         print()
-    print(f"results written to {path}")
+    print(f"results written to {path}" + ("" if args.no_report else f" (report: {path / 'report.html'}, {path / 'report.pdf'})"))
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- report, compare
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import report_folder
+
+    folder = Path(args.results)
+    if not (folder / "summary.json").is_file():
+        raise BadInput(f"'{folder}' is not a results folder (no summary.json)")
+    paths = report_folder(folder, decel_limit_g=args.decel_limit_g, svg=args.svg, progress=None if args.quiet else lambda m: print(f"writing {m} ...", file=sys.stderr))
+    print(f"report written to {paths['html']} and {paths['pdf']} (plots in {paths['plots']})")
+    return EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import write_comparison
+
+    for d in args.results:
+        if not (Path(d) / "summary.json").is_file():
+            raise BadInput(f"'{d}' is not a results folder (no summary.json)")
+    out = write_comparison(args.results, args.out, force=args.force)
+    print(f"comparison of {len(args.results)} runs written to {out} (comparison.html, comparison.pdf, comparison.json, plots/)")
     return EXIT_OK
 
 
@@ -401,7 +431,44 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", "-q", action="store_true", help="no progress bar, warnings or energy table; print only where the results went")
     run.add_argument("--solver", choices=["rk4", "dopri5"], help="integrator, overriding the scenario's [solver] method")
     run.add_argument("--duration", type=_positive, metavar="S", help="simulated time in s, overriding the scenario's duration")
+    run.add_argument("--no-report", action="store_true", help="do not write the report (report.html, report.pdf, plots/)")
+    run.add_argument("--decel-limit-g", type=_positive, metavar="G", help="assessment limit on the mean deceleration of a car, g (default 5, after EN 15227)")
     run.set_defaults(func=_cmd_run)
+
+    rp = _sub(
+        sub,
+        "report",
+        "write the HTML and PDF report of a results folder",
+        "Reads RESULTS_DIR (summary.json, the time series, model.json) and writes report.html\n"
+        "(self-contained: plots embedded, no external references), report.pdf and plots/*.png\n"
+        "into it: the scenario, the energy table in the paper's form (Table 3), the\n"
+        "crashworthiness assessment (strokes against capacity, car decelerations against the\n"
+        "limit, energy per interface and component kind, solid contact, fractures), all plots,\n"
+        "warnings, events and the solver's figures. Each file is replaced atomically. With\n"
+        "another --decel-limit-g than the folder's, the assessment in summary.json is redone.",
+        ["couplersim report results/heavy_collision_25kmh", "couplersim report results/c25 --decel-limit-g 3 --svg"],
+    )
+    rp.add_argument("results", metavar="RESULTS_DIR", help="results folder written by couplersim run")
+    rp.add_argument("--decel-limit-g", type=_positive, metavar="G", help="limit on the mean deceleration of a car, g (default: the folder's, else 5)")
+    rp.add_argument("--svg", action="store_true", help="also write every plot as SVG into plots/")
+    rp.add_argument("--quiet", "-q", action="store_true", help="print only where the report went")
+    rp.set_defaults(func=_cmd_report)
+
+    cp = _sub(
+        sub,
+        "compare",
+        "overlay and tabulate several runs (design variants, speed sweeps)",
+        "Reads two or more results folders and writes a comparison folder (comparison.html,\n"
+        "comparison.pdf, comparison.json, plots/): car speeds, force-stroke of the shared\n"
+        "interfaces and energies of all runs overlaid; the energy split, peak forces, strokes,\n"
+        "exceedances and decelerations of each run with the differences from the first run;\n"
+        "for runs at different impact speeds, the end figures against the speed.",
+        ["couplersim compare results/v1 results/v2 --out cmp", "couplersim compare results/c15 results/c20 results/c25 --out sweep --force"],
+    )
+    cp.add_argument("results", metavar="RESULTS_DIR", nargs="+", help="results folders (the first is the reference)")
+    cp.add_argument("--out", metavar="DIR", default="comparison", help="comparison folder (default: comparison)")
+    cp.add_argument("--force", action="store_true", help="replace an existing comparison folder")
+    cp.set_defaults(func=_cmd_compare)
 
     val = _sub(
         sub,
@@ -498,6 +565,8 @@ def _scenario_error_type() -> type[BaseException] | None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "command", None) == "compare" and len(args.results) < 2:
+        parser.error("compare needs at least two results folders")
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
