@@ -213,13 +213,19 @@ class RunData:
         """(time × kind) work done on the coupler-category elements, kJ, summed per kind."""
         el = self.elements
         kinds = self.element_kinds()
-        cat = [kinds.get(k, ("", "coupler"))[1] for k in zip(el["interface"], el["element"])]
-        sub = el.loc[np.array(cat) == "coupler", ["time_s", "kind", "work_kJ"]]
-        if sub.empty:
-            return pd.DataFrame(index=pd.Index(self.energy["time_s"].to_numpy(), name="time_s"))
-        out = sub.groupby(["time_s", "kind"], sort=True)["work_kJ"].sum().unstack("kind").fillna(0.0)
-        order = [k for k in _KIND_COLORS if k in out.columns] + [k for k in out.columns if k not in _KIND_COLORS]
-        return out[order]
+        time = self.energy["time_s"].to_numpy()
+        keys = list(zip(el["interface"].to_numpy()[:: max(len(time), 1)], el["element"].to_numpy()[:: max(len(time), 1)]))
+        n = len(time)
+        if not keys or len(el) != n * len(keys):
+            return pd.DataFrame(index=pd.Index(time, name="time_s"))
+        work = el["work_kJ"].to_numpy(dtype=float).reshape(len(keys), n)
+        sums: dict[str, np.ndarray] = {}
+        for j, key in enumerate(keys):
+            kind, cat = kinds.get(key, ("", "coupler"))
+            if cat == "coupler":
+                sums[kind] = sums.get(kind, 0.0) + work[j]
+        order = [k for k in _KIND_COLORS if k in sums] + [k for k in sums if k not in _KIND_COLORS]
+        return pd.DataFrame({k: sums[k] for k in order}, index=pd.Index(time, name="time_s"))
 
     def element_models(self, interface: str) -> list[dict[str, Any]]:
         """The elements of ``interface`` in model.json (``{"name", "category", "model"}``), in
@@ -343,7 +349,8 @@ def _legend(ax: Any, n: int, **kw: Any) -> None:
 def _draw_force_stroke(ax: Any, data: RunData, interface: str, overlay: bool, compact: bool = False) -> None:
     f = data.wide("interfaces", "interface", "force_kN")[interface]
     x = data.wide("interfaces", "interface", "stroke_mm")[interface]
-    ax.plot(x.to_numpy(), f.to_numpy(), color="black", lw=1.4, label=f"{interface} (interface)", zorder=5)
+    xs, fs = x.to_numpy(), f.to_numpy()
+    ax.plot(xs, fs, color="0.15", lw=1.8, label=f"{interface} (interface)", zorder=2)
     if overlay:
         x_max = float(np.nanmax(x.to_numpy())) if len(x) else 0.0
         elems = data.element_models(interface)
@@ -360,11 +367,14 @@ def _draw_force_stroke(ax: Any, data: RunData, interface: str, overlay: bool, co
                 seen_colors[base] = n + 1
                 keep = c.f_kN <= max(3.0 * f_peak, 1e-9) if f_peak > 0 else np.ones_like(c.f_kN, dtype=bool)
                 keep[: 2] = True
-                ax.plot(c.x_mm[keep], c.f_kN[keep], c.style, color=base, lw=1.0, alpha=0.9 if n < 2 else 0.6, label=c.label)
+                ax.plot(c.x_mm[keep], c.f_kN[keep], c.style, color=base, lw=1.2, alpha=0.95 if n < 2 else 0.65, label=c.label, zorder=3)
         if f_peak > 0:
             ax.set_ylim(min(ax.get_ylim()[0], -0.05 * f_peak), 1.25 * f_peak)
         if x_max > 0:
-            ax.set_xlim(min(ax.get_xlim()[0], -0.02 * x_max), 1.15 * x_max)
+            # from the least stroke under load (a separated contact's free travel is not shown)
+            loaded = np.abs(fs) > 0.01 * f_peak if f_peak > 0 else np.ones_like(fs, dtype=bool)
+            x_lo = float(np.nanmin(xs[loaded])) if loaded.any() else 0.0
+            ax.set_xlim(min(x_lo, 0.0) - 0.03 * x_max, 1.15 * x_max)
     ax.axhline(0.0, color="0.7", lw=0.6)
     ax.grid(True, lw=0.3, alpha=0.6)
     if not compact:
@@ -398,7 +408,7 @@ def force_stroke_grid(source: Any, interfaces: Sequence[str] | None = None, over
     n = max(len(names), 1)
     ncol = min(n, 5 if n > 12 else 4 if n > 6 else 3 if n > 2 else n)
     nrow = math.ceil(n / ncol)
-    fig = _figure(3.0 * ncol + 0.6, 2.4 * nrow + 1.0)
+    fig = _figure(max(3.0 * ncol + 0.6, 9.0), max(2.4 * nrow + 1.0, 4.5))
     axes = fig.subplots(nrow, ncol, squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= len(names):

@@ -109,7 +109,7 @@ def energy_table(summary: dict[str, Any]) -> Table:
         if ref:
             row.append(ref[1][_PAPER_KEYS[key]])
         rows.append(row)
-    rows.append(["balance error", None, e.get("balance_error_percent")] + ([0.0] if ref else []))
+    rows.append(["balance error", None, e.get("balance_error_percent")] + ([None] if ref else []))
     note = (
         "Absorbed energy buffer: work done on the coupler elements (including what they still store "
         f"elastically at the end, {fmt(e.get('stored_elastic_final'), '.1f')} kJ); car body: work done on the "
