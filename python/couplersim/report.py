@@ -67,7 +67,9 @@ def fmt(v: Any, spec: str | None = None) -> str:
         return "—"
     if isinstance(v, bool):
         return "yes" if v else "no"
-    if isinstance(v, (int, float)) and spec:
+    if isinstance(v, int):
+        return str(v)  # counts print whole
+    if isinstance(v, float) and spec:
         return format(v, spec)
     if isinstance(v, (list, tuple)):
         return ", ".join(str(x) for x in v)

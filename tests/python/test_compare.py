@@ -1,0 +1,58 @@
+"""`couplersim compare`: overlays and difference tables of several runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from couplersim import cli
+
+from _report_helpers import assert_not_blank, external_references, html_tables, png_pixels
+
+REPO = Path(__file__).resolve().parents[2]
+RUNS = [REPO / "scenarios" / "examples" / "rig_tube_within_10kmh.toml", REPO / "scenarios" / "rig" / "intermediate_coupler_14.7kmh.toml", REPO / "scenarios" / "examples" / "rig_tube_exceeds_30kmh.toml"]
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    base = tmp_path_factory.mktemp("cmp")
+    out = []
+    for s in RUNS:
+        assert cli.main(["run", str(s), "--out", str(base / s.stem), "--quiet", "--no-report"]) == 0
+        out.append(base / s.stem)
+    return out
+
+
+def test_compare_a_speed_sweep(folders: list[Path], tmp_path: Path) -> None:
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", *map(str, folders), "--out", str(out)]) == 0
+    for f in ("comparison.html", "comparison.pdf", "comparison.json", "plots/speeds.png", "plots/force_stroke.png", "plots/energies.png", "plots/sweep.png"):
+        assert (out / f).is_file(), f
+    for p in (out / "plots").glob("*.png"):
+        assert_not_blank(png_pixels(p), p.name)
+    c = json.loads((out / "comparison.json").read_text())
+    sums = [json.loads((f / "summary.json").read_text()) for f in folders]
+    assert [r["label"] for r in c["runs"]] == [f.name for f in folders]
+    assert [round(r["figures"]["impact_speed_kmh"], 6) for r in c["runs"]] == [10.0, 14.7, 30.0]
+    for r, s in zip(c["runs"], sums):
+        assert r["figures"]["buffers_kJ"] == s["energy_kJ"]["absorbed_couplers"]
+        assert r["difference_from_first"]["brakes_kJ"]["abs"] == pytest.approx(r["figures"]["brakes_kJ"] - c["runs"][0]["figures"]["brakes_kJ"])
+    assert [r["figures"]["exceedances"] for r in c["runs"]] == [0, 0, 1]
+    text = (out / "comparison.html").read_text()
+    assert external_references(text) == []
+    t = html_tables(text)
+    row = next(r for r in t["figures"] if r[0] == "elements beyond capacity")
+    assert row[1:] == ["0", "0", "1 (+1)"]
+    assert [r[0] for r in t["interfaces"][1:]] == ["mass-wall"]
+
+
+def test_compare_refuses_bad_input(folders: list[Path], tmp_path: Path) -> None:
+    with pytest.raises(SystemExit):
+        cli.main(["compare", str(folders[0])])
+    assert cli.main(["compare", str(folders[0]), str(tmp_path / "nope"), "--out", str(tmp_path / "c")]) == 2
+    out = tmp_path / "c2"
+    assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out)]) == 0
+    assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out)]) == 2  # exists
+    assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out), "--force"]) == 0
