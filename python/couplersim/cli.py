@@ -201,7 +201,9 @@ def _run(args: argparse.Namespace) -> int:
         if exceeded:
             print(f"elements beyond their capacity: {', '.join(exceeded)}")
         print()
-    print(f"results written to {path}" + ("" if args.no_report else f" (report: {path / 'report.html'}, {path / 'report.pdf'})"))
+    if not (args.quiet or args.no_report):
+        print(f"report: {path / 'report.html'}, {path / 'report.pdf'}")
+    print(f"results written to {path}")
     return EXIT_OK
 
 
