@@ -12,7 +12,7 @@ import pytest
 import couplersim as cs
 from couplersim import fit as F
 from couplersim.fit import synth
-from couplersim.scenario import Library, load
+from couplersim.scenario import Library, ScenarioError, load
 
 REPO = Path(__file__).resolve().parents[2]
 RECORDS = REPO / "library" / "rig_records"
@@ -45,9 +45,32 @@ def body() -> F.Fit:
 
 def test_committed_records_match_the_generator(tmp_path: Path) -> None:
     # the records in library/rig_records are what scripts/make_rig_records.py writes
-    t = synth.PAPER_TESTS[0]
-    p = synth.synthesize(t, Library(env=False).node(t.component), tmp_path, seed=7)
-    assert p.read_text() == (RECORDS / t.folder / p.name).read_text()
+    paths = synth.make_paper_records(tmp_path)
+    assert len(paths) == len(synth.PAPER_TESTS)
+    for p in paths:
+        assert p.read_text() == (RECORDS / p.parent.name / p.name).read_text(), p.name
+
+
+def test_impact_is_found_whatever_the_noise(tmp_path: Path) -> None:
+    # the 2.0 km/h hydraulic test has the weakest impact against its offset and noise; over
+    # many noise seeds the impact is found within two samples and all 20 pre-impact samples
+    # (less the 2 ms margin) give the offsets
+    t = next(t for t in synth.PAPER_TESTS if t.component == "hydraulic_buffer")
+    node = Library(env=False).node(t.component)
+    for seed in range(20):
+        rec = F.read_record(synth.synthesize(t, node, tmp_path / str(seed), seed=seed))
+        c = F.condition(rec, 100.0)
+        assert abs(c.report["impact_time_s"]) <= 2.0 / t.sample_rate_hz, seed
+        assert c.report["pre_impact_samples"] >= 17, seed
+        assert abs(c.report["force_offset_kN"] - t.sensors.force_offset / 1e3) < 1.5, seed
+
+
+@pytest.mark.parametrize("cutoff", [-5.0, 500.0, 600.0, float("nan"), float("inf")])
+def test_a_filter_that_cannot_act_is_an_error(cutoff: float) -> None:
+    # a 1 kHz record cannot be low-passed at or above 500 Hz: an error, not a silent no-op
+    rec = F.read_record(RECORDS / "hydraulic_buffer" / "hydraulic_buffer_2.0kmh.csv")
+    with pytest.raises(ScenarioError, match="cutoff"):
+        F.condition(rec, cutoff)
 
 
 def test_paper_tests_are_recorded() -> None:

@@ -47,8 +47,10 @@ def lowpass(x: np.ndarray, cutoff_hz: float, fs_hz: float, passes: int = 1) -> n
     4th order in effect, -6 dB at ``cutoff_hz``), with odd reflection padding at both ends so
     the ends do not ring. ``passes`` repeats it."""
     x = np.asarray(x, dtype=float)
-    if cutoff_hz is None or cutoff_hz <= 0 or cutoff_hz >= 0.5 * fs_hz:
+    if not cutoff_hz:
         return x.copy()
+    if not (0 < cutoff_hz < 0.5 * fs_hz):
+        raise ValueError(f"low-pass cutoff {cutoff_hz!r} Hz is not between 0 and half the sampling rate ({0.5 * fs_hz:g} Hz)")
     b, a = butter2(cutoff_hz, fs_hz)
     pad = min(len(x) - 1, max(12, int(3 * fs_hz / cutoff_hz)))
     for _ in range(passes):
@@ -85,15 +87,35 @@ class Conditioned:
 IMPACT_THRESHOLD = 0.03
 
 
+#: consecutive samples above the threshold that make an impact (one noisy sample does not)
+IMPACT_RUN = 3
+#: samples at the start of a record that give the force baseline and its noise (condition()
+#: asks for at least as many before the impact)
+BASELINE_SAMPLES = 10
+
+
 def impact_index(force: np.ndarray, threshold: float = IMPACT_THRESHOLD) -> int:
-    """First sample at which the force exceeds ``threshold`` x its peak."""
-    peak = float(np.max(force))
-    idx = np.nonzero(force > threshold * peak)[0]
+    """First sample of the first run of IMPACT_RUN samples whose force rises above the baseline
+    (the median of the record's first BASELINE_SAMPLES) by more than ``threshold`` x the peak
+    rise and by more than 5 noise deviations. The noise comes from the sample-to-sample
+    differences, so a slope does not count as noise; a record whose first samples already rise
+    (it starts after the impact) gives 0."""
+    base = force[:BASELINE_SAMPLES]
+    d = np.diff(base)
+    sigma = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0)
+    half = len(base) // 2
+    if float(np.median(base[half:]) - np.median(base[:half])) > 5.0 * sigma:
+        return 0
+    baseline = float(np.median(base))
+    level = max(threshold * (float(np.max(force)) - baseline), 5.0 * sigma)
+    above = force - baseline > level
+    run = np.convolve(above.astype(int), np.ones(IMPACT_RUN, dtype=int), mode="valid")
+    idx = np.nonzero(run == IMPACT_RUN)[0]
     return int(idx[0]) if len(idx) else 0
 
 
 def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, split: bool = True,
-              min_pre_samples: int = 10) -> Conditioned:
+              min_pre_samples: int = BASELINE_SAMPLES) -> Conditioned:
     """Remove the zero offsets of force and displacement (the mean of the pre-impact samples)
     when ``zero``, low-pass all channels at ``cutoff_hz`` (None or 0: no filter), and compute
     the stroke velocity (the speed channel where measured, else the derivative of the
@@ -103,6 +125,11 @@ def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, spl
     from ..scenario._errors import ScenarioError
 
     fs = rec.sample_rate
+    if cutoff_hz is not None and not (cutoff_hz == 0 or 0 < cutoff_hz < 0.5 * fs):
+        raise ScenarioError(
+            rec.file, "cutoff_hz", cutoff_hz, f"0 (no filter) or a cutoff below half the sampling rate ({0.5 * fs:g} Hz)",
+            reason="a low-pass filter cannot act at or above the Nyquist frequency", subject="the filter cutoff",
+        )
     f0 = rec.force.astype(float)
     x0 = rec.displacement.astype(float)
     i_imp = impact_index(f0)
