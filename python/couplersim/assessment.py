@@ -32,11 +32,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import units
+
 #: default limit on the mean longitudinal deceleration of a car, g (EN 15227, see above)
 DEFAULT_DECEL_LIMIT_G = 5.0
 #: |a| above which a car is in its collision pulse, g
 DEFAULT_PULSE_THRESHOLD_G = 0.5
-G = 9.80665
+G = units.g  # the g of every acceleration in g in the results (summary.json uses the same)
 
 LIMIT_BASIS = (
     "assumed limit on the mean longitudinal deceleration of each car, after EN 15227 "

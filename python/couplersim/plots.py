@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-#: default deceleration limit drawn on the acceleration plot (g); see couplersim.assessment
-DEFAULT_DECEL_LIMIT_G = 5.0
+from .assessment import DEFAULT_DECEL_LIMIT_G, G
+
 #: at most this many per-interface force–stroke figures in a report (the highest peak forces)
 MAX_INTERFACE_FIGURES = 40
 #: above this many interfaces the interface-force plot shows a heatmap only
@@ -541,7 +541,7 @@ def accelerations(source: Any, decel_limit_g: float | None = None) -> Figure:
     data = as_data(source)
     if decel_limit_g is None:
         decel_limit_g = float(data.summary.get("assessment", {}).get("deceleration", {}).get("limit_g", DEFAULT_DECEL_LIMIT_G))
-    a = data.wide("cars", "car", "acceleration_mps2") / 9.80665
+    a = data.wide("cars", "car", "acceleration_mps2") / G
     trains = data.trains() or {"": list(a.columns)}
     colors = _car_colors(data)
     fig = _figure(9.0, 2.6 * len(trains) + 1.0)

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from .plots import NamedFigure, RunData, report_figures
+from .results import _write_summary
 
 REPORT_FILES = ("report.html", "report.pdf")
 PLOTS_DIR = "plots"
@@ -464,16 +465,6 @@ def remove_report(folder: str | Path) -> None:
     shutil.rmtree(folder / f".report.tmp-{os.getpid()}", ignore_errors=True)
 
 
-def _write_summary(folder: Path, summary: dict[str, Any]) -> None:
-    tmp = folder / f".summary.json.tmp-{os.getpid()}"
-    try:
-        tmp.write_text(json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n", encoding="utf-8")
-        os.replace(tmp, folder / "summary.json")
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def write_report(
     data: RunData,
     folder: str | Path | None = None,
@@ -487,8 +478,7 @@ def write_report(
     folder = Path(folder) if folder is not None else data.folder
     if folder is None:
         raise ValueError("write_report needs a folder")
-    if ensure_assessment(data, decel_limit_g):
-        _write_summary(folder, data.summary)
+    reassessed = ensure_assessment(data, decel_limit_g)
     say = progress or (lambda _m: None)
     tmp = folder / f".report.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
@@ -516,6 +506,9 @@ def write_report(
         shutil.rmtree(old, ignore_errors=True)
         for f in REPORT_FILES:
             _replace_file(tmp / f, folder / f)
+        # last, so a failed report leaves summary.json agreeing with the report still there
+        if reassessed:
+            _write_summary(folder, data.summary)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return {"html": folder / "report.html", "pdf": folder / "report.pdf", "plots": folder / PLOTS_DIR}

@@ -230,3 +230,15 @@ def _leaves(node):  # type: ignore[no-untyped-def]
             yield from _leaves(m)
     else:
         yield node
+
+
+def test_records_of_another_kind_are_refused() -> None:
+    rubber_records = F.read_records([RECORDS / "rubber_buffer"])
+    with pytest.raises(ScenarioError, match="not of a deformation_tube"):
+        F.fit("deformation_tube", rubber_records)
+    with pytest.raises(ScenarioError, match="not of a hydraulic_buffer"):
+        F.fit("hydraulic_buffer", rubber_records)
+    # the intermediate coupler's records are of an assembly: a tube only behind known members
+    assembly = F.read_records([RECORDS / "intermediate_coupler"])
+    with pytest.raises(ScenarioError, match="assembly"):
+        F.fit("deformation_tube", assembly)

@@ -581,6 +581,14 @@ def fit(kind: str, records: list[RigRecord], **options: Any) -> Fit:
     car_body) to ``records``; ``options`` go to the kind's fitting function."""
     if kind not in FITTERS:
         raise ScenarioError(None, "kind", kind, "a component kind that can be fitted", reason="unknown kind", names=list(FITTERS))
+    # a record that says what it tested must have tested this kind (an assembly's record gives a
+    # tube when the other members in series are known)
+    allowed = {kind, "assembly"} if kind == "deformation_tube" and options.get("series") else {kind}
+    for r in records:
+        declared = r.meta.get("kind")
+        if declared is not None and declared not in allowed:
+            raise ScenarioError(r.file, "kind", declared, f"records of a {kind} test" + (" (or of an assembly with --series)" if kind == "deformation_tube" else ""),
+                                reason=f"the record is of a {declared} test, not of a {kind}")
     return FITTERS[kind](records, **options)
 
 

@@ -44,6 +44,8 @@ RECORD_FIELDS: list[Field] = [
     Field("mass", "mass", required=True, sign="positive", doc="test mass"),
     Field("impact_speed", "speed", required=True, sign="positive", doc="speed of the test mass at impact"),
     Field("component", None, "string", doc="what was tested (free text, e.g. rubber_buffer)"),
+    Field("kind", None, "string", doc="the tested component's kind (rubber_buffer, hydraulic_buffer, deformation_tube, car_body, "
+          "or assembly for several in series); couplersim fit refuses records of another kind"),
     Field("test", None, "string", doc="test id"),
     Field("date", None, "string"),
     Field("rig", None, "string"),
@@ -227,7 +229,7 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
         if abs(vmax - v0) > 0.1 * v0:
             warnings.append(f"{p}: the speed channel peaks at {vmax * 3.6:.3g} km/h, the header says "
                             f"impact_speed {v0 * 3.6:.3g} km/h")
-    meta = {k: vals[k] for k in ("component", "test", "date", "rig", "force_sensor", "displacement_sensor",
+    meta = {k: vals[k] for k in ("component", "kind", "test", "date", "rig", "force_sensor", "displacement_sensor",
                                  "speed_sensor", "notes", "synthetic") if vals.get(k) is not None}
     headers = {c: cols[c].name for c in cols}
     return RigRecord(p, t, f, x, v, float(vals["mass"]), float(vals["impact_speed"]), meta, warnings, headers)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import Node
+from ..model import Node, _Element
 from .records import write_record
 from .rig import run_rig
 
@@ -67,6 +67,7 @@ def synthesize(test: RigTest, component: Node, out_dir: Path, seed: int) -> Path
     speed = run.speed + rng.normal(0.0, s.speed_noise, n) if s.speed else None
     meta = {
         "component": test.component,
+        "kind": component.kind if isinstance(component, _Element) else "assembly",
         "test": test.name,
         "rig": "test mass towed into the fixed rig wall",
         "force_sensor": "load cell at the rig wall",

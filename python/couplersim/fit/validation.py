@@ -160,11 +160,10 @@ def validate_fit(fit: Fit, *, plots: str | os.PathLike[str] | None = None) -> Va
 def plot_validation(fit: Fit, v: Validation, folder: Path) -> list[Path]:
     """Overlay PNGs (matplotlib, Agg): per record force–stroke and force–time, record
     (raw samples and filtered) against the model; for a hydraulic buffer also the map, tested
-    part solid, extension dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    part solid, extension dashed. Figures are built without pyplot (as couplersim.plots does),
+    so a notebook's backend is left alone."""
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
 
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -172,7 +171,8 @@ def plot_validation(fit: Fit, v: Validation, folder: Path) -> list[Path]:
         c, run = r.cond, r.run
         assert c is not None and run is not None
         t0 = c.time[c.impact_index]
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+        fig = Figure(figsize=(11, 4.2))
+        a1, a2 = fig.subplots(1, 2)
         i = np.arange(c.impact_index, len(c.time))
         a1.plot(c.displacement_raw[i] * 1e3, c.force_raw[i] / 1e3, ".", ms=1.5, color="0.7", label="record (zeroed, unfiltered)")
         a1.plot(c.displacement[i] * 1e3, c.force[i] / 1e3, "-", color="k", lw=1, label=f"record (filtered {c.report['cutoff_hz']:g} Hz)")
@@ -192,15 +192,15 @@ def plot_validation(fit: Fit, v: Validation, folder: Path) -> list[Path]:
         fig.tight_layout()
         p = folder / f"{r.record}.png"
         fig.savefig(p, dpi=90)
-        plt.close(fig)
         paths.append(p)
     if fit.kind == "hydraulic_buffer" and fit.tested is not None:
         el = fit.element
         F = np.array(el.force) / 1e3  # type: ignore[attr-defined]
         s = np.array(el.stroke) * 1e3  # type: ignore[attr-defined]
         T = np.array(fit.tested)
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        cmap = plt.get_cmap("viridis")
+        fig = Figure(figsize=(7, 4.5))
+        ax = fig.subplots()
+        cmap = colormaps["viridis"]
         vel = el.velocity  # type: ignore[attr-defined]
         for j, vj in enumerate(vel):
             col = cmap(j / max(1, len(vel) - 1))
@@ -215,7 +215,6 @@ def plot_validation(fit: Fit, v: Validation, folder: Path) -> list[Path]:
         fig.tight_layout()
         p = folder / "force_map.png"
         fig.savefig(p, dpi=90)
-        plt.close(fig)
         paths.append(p)
     return paths
 
