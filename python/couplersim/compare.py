@@ -54,9 +54,14 @@ FIGURES = (
 
 
 def impact_speed_kmh(d: RunData) -> float:
-    """The largest initial car speed of the run, km/h."""
+    """The run's impact speed, km/h: the spread of the initial car speeds (the closing speed
+    when two trains both move; the moving train's speed against a standing train, wall or rig)."""
     if d.model and d.model.get("cars"):
-        return max(abs(float(c.get("velocity", 0.0))) for c in d.model["cars"]) * 3.6
+        v = [float(c.get("velocity", 0.0)) for c in d.model["cars"]]
+        cars = {c["name"] for c in d.model["cars"]}
+        if any(i["rear"] not in cars or i["front"] not in cars for i in d.model.get("interfaces", [])):
+            v.append(0.0)  # a wall or rig stands still
+        return (max(v) - min(v)) * 3.6
     v = d.wide("cars", "car", "speed_kmh")
     return float(np.abs(v.iloc[0]).max()) if len(v) else float("nan")
 
@@ -289,6 +294,14 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
     if len(paths) < 2:
         raise ValueError("compare needs at least two results folders")
     runs = [RunData.from_folder(p, label) for p, label in zip(paths, _labels(paths))]
+    # every run assessed (in memory) at the first run's deceleration limit, so the table
+    # compares like with like, also for folders written before the assessment existed
+    from .assessment import DEFAULT_DECEL_LIMIT_G, decel_limit_of
+    from .report import ensure_assessment
+
+    limit = decel_limit_of(runs[0].summary) or DEFAULT_DECEL_LIMIT_G
+    for r in runs:
+        ensure_assessment(r, limit)
     out = check_target(out_dir, force)
     cmp = comparison_data(runs)
     figs = figures(runs)
