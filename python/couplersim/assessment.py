@@ -47,7 +47,8 @@ LIMIT_BASIS = (
 )
 MEAN_DEFINITION = (
     "time average of |a| from the first to the last output sample with |a| >= the pulse threshold; "
-    "unfiltered, rigid cars"
+    "unfiltered, rigid cars; conservative for a car that oscillates or is hit twice (|a| counts "
+    "the rebound too, so the mean can exceed the net change of speed over the pulse's duration)"
 )
 
 
