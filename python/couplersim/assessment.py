@@ -63,7 +63,9 @@ def _split(where: str) -> tuple[str, str]:
     return tuple(where.split("/", 1)) if "/" in where else (where, "")  # type: ignore[return-value]
 
 
-def _wide(df: pd.DataFrame, item: str, value: str) -> tuple[list[str], np.ndarray, np.ndarray]:
+def wide_arrays(df: pd.DataFrame, item: str, value: str) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """(items, time, time x item values) of ``value`` from a tidy long table whose items'
+    samples are contiguous and in time order (the results folder's layout)."""
     names = list(pd.unique(df[item]))
     n = len(df) // max(len(names), 1)
     vals = df[value].to_numpy(dtype=float).reshape(len(names), n).T if names else np.empty((n, 0))
@@ -76,7 +78,7 @@ def deceleration(
     limit_g: float = DEFAULT_DECEL_LIMIT_G,
     pulse_threshold_g: float = DEFAULT_PULSE_THRESHOLD_G,
 ) -> dict[str, Any]:
-    names, t, acc = _wide(cars, "car", "acceleration_mps2")
+    names, t, acc = wide_arrays(cars, "car", "acceleration_mps2")
     info = {c["name"]: c for c in summary.get("cars", [])}
     rows = []
     for j, name in enumerate(names):
@@ -127,7 +129,7 @@ def strokes(summary: Mapping[str, Any], elements: pd.DataFrame | None = None) ->
     max_at: dict[tuple[str, str], float] = {}
     if elements is not None and len(elements):
         for iface, sub in elements.groupby("interface", sort=False):
-            names, t, d = _wide(sub, "element", "deflection_mm")
+            names, t, d = wide_arrays(sub, "element", "deflection_mm")
             if d.size:
                 for j, k in enumerate(np.argmax(d, axis=0)):
                     max_at[(str(iface), names[j])] = float(t[k])

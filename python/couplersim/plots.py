@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from .assessment import DEFAULT_DECEL_LIMIT_G, G
+from .assessment import DEFAULT_DECEL_LIMIT_G, G, wide_arrays
 
 #: at most this many per-interface force–stroke figures in a report (the highest peak forces)
 MAX_INTERFACE_FIGURES = 40
@@ -165,10 +165,6 @@ class RunData:
         return str(sc.get("title") or sc.get("name") or self.label)
 
     @property
-    def car_names(self) -> list[str]:
-        return [c["name"] for c in self.summary.get("cars", [])] or list(pd.unique(self.cars["car"]))
-
-    @property
     def interface_names(self) -> list[str]:
         return [i["name"] for i in self.summary.get("interfaces", [])] or list(pd.unique(self.interfaces["interface"]))
 
@@ -184,22 +180,9 @@ class RunData:
         ``"speed_kmh"``), items in their order of appearance."""
         key = (table, item, value)
         if key not in self._wide:
-            df: pd.DataFrame = getattr(self, table)
-            names = list(pd.unique(df[item]))
-            n = len(df) // max(len(names), 1)
-            vals = df[value].to_numpy(dtype=float).reshape(len(names), n).T if names else np.empty((0, 0))
-            time = df["time_s"].to_numpy()[:n]
+            names, time, vals = wide_arrays(getattr(self, table), item, value)
             self._wide[key] = pd.DataFrame(vals, index=pd.Index(time, name="time_s"), columns=names)
         return self._wide[key]
-
-    def element_frame(self, interface: str, value: str) -> pd.DataFrame:
-        """(time × element) frame of ``value`` for the elements of ``interface`` (short names)."""
-        el = self.elements
-        sub = el[el["interface"] == interface]
-        names = list(pd.unique(sub["element"]))
-        n = len(sub) // max(len(names), 1)
-        vals = sub[value].to_numpy(dtype=float).reshape(len(names), n).T if names else np.empty((0, 0))
-        return pd.DataFrame(vals, index=pd.Index(sub["time_s"].to_numpy()[:n], name="time_s"), columns=names)
 
     def element_kinds(self) -> dict[tuple[str, str], tuple[str, str]]:
         """(interface, element) -> (kind, category) from the summary."""
