@@ -22,7 +22,6 @@ import html
 import json
 import math
 import os
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -288,7 +287,7 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
     """Compare the results folders and write the comparison folder; returns its path."""
     from matplotlib.backends.backend_pdf import PdfPages
 
-    from .results import _make_parents, _remove_empty, check_target, remove_stale_temps, temp_path
+    from .results import check_target, write_folder
 
     paths = [Path(f) for f in folders]
     if len(paths) < 2:
@@ -302,15 +301,12 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
     limit = decel_limit_of(runs[0].summary) or DEFAULT_DECEL_LIMIT_G
     for r in runs:
         ensure_assessment(r, limit)
-    out = check_target(out_dir, force)
+    check_target(out_dir, force)  # fail before the figures are made
     cmp = comparison_data(runs)
     figs = figures(runs)
-    created = _make_parents(out.parent)
-    remove_stale_temps(out)
-    tmp, old = temp_path(out), temp_path(out, "old")
-    try:
-        shutil.rmtree(tmp, ignore_errors=True)
-        (tmp / "plots").mkdir(parents=True)
+
+    def fill(tmp: Path) -> None:
+        (tmp / "plots").mkdir()
         pngs = []
         for nf in figs:
             png = _png(nf.figure)
@@ -323,18 +319,8 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
                 _table_pages(pdf, t, "couplersim comparison: " + ", ".join(r.label for r in runs))
             for nf in figs:
                 pdf.savefig(nf.figure)
-        if out.exists():
-            check_target(out, force)
-            shutil.rmtree(old, ignore_errors=True)
-            os.rename(out, old)
-            os.rename(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        _remove_empty(created)
-        raise
+
+    out, _ = write_folder(out_dir, force, fill)
     return out
 
 

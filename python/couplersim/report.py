@@ -25,7 +25,6 @@ import base64
 import datetime as _dt
 import html
 import io
-import json
 import os
 import shutil
 import tomllib

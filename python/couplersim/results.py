@@ -42,9 +42,9 @@ import json
 import math
 import os
 import shutil
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -636,22 +636,14 @@ def check_target(out_dir: str | os.PathLike[str], force: bool = False) -> Path:
     return out
 
 
-def write_results(
-    result: Result,
-    scenario: Any,
-    out_dir: str | os.PathLike[str],
-    force: bool = False,
-    report: bool = False,
-    decel_limit_g: float | None = None,
-) -> Path:
-    """Write the results folder of ``result`` to ``out_dir`` atomically and return its path.
+T = TypeVar("T")
 
-    Raises :class:`ResultsExistError` (a ``FileExistsError``) when ``out_dir`` exists and
-    ``force`` is false; nothing is written then. With ``force`` an existing folder is replaced
-    only once the new one is complete. On any error nothing is left behind. With ``report``
-    the report (HTML, PDF, plots) is written into the folder before it is renamed into place;
-    if only the report fails, the complete results are put in place and :class:`ReportFailed`
-    is raised. ``decel_limit_g``: the assessment's deceleration limit (default 5 g)."""
+
+def write_folder(out_dir: str | os.PathLike[str], force: bool, fill: Callable[[Path], T]) -> tuple[Path, T]:
+    """Make the folder ``out_dir`` atomically: ``fill(tmp)`` writes its contents into a
+    temporary folder beside it, which is then renamed into place (an existing folder is replaced
+    only with ``force``, and only once the new one is complete; it is put back if the rename
+    fails). On any error nothing is left behind. Returns the folder and what ``fill`` returned."""
     out = check_target(out_dir, force)
     created = _make_parents(out.parent)
     remove_stale_temps(out)
@@ -661,7 +653,7 @@ def write_results(
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir()
-        report_error = _fill(tmp, result, scenario, report, decel_limit_g)
+        value = fill(tmp)
         if out.exists():
             check_target(out, force)  # it may have appeared while we wrote
             if old.exists():
@@ -679,6 +671,26 @@ def write_results(
         shutil.rmtree(tmp, ignore_errors=True)
         _remove_empty(created)
         raise
+    return out, value
+
+
+def write_results(
+    result: Result,
+    scenario: Any,
+    out_dir: str | os.PathLike[str],
+    force: bool = False,
+    report: bool = False,
+    decel_limit_g: float | None = None,
+) -> Path:
+    """Write the results folder of ``result`` to ``out_dir`` atomically and return its path.
+
+    Raises :class:`ResultsExistError` (a ``FileExistsError``) when ``out_dir`` exists and
+    ``force`` is false; nothing is written then. With ``force`` an existing folder is replaced
+    only once the new one is complete. On any error nothing is left behind. With ``report``
+    the report (HTML, PDF, plots) is written into the folder before it is renamed into place;
+    if only the report fails, the complete results are put in place and :class:`ReportFailed`
+    is raised. ``decel_limit_g``: the assessment's deceleration limit (default 5 g)."""
+    out, report_error = write_folder(out_dir, force, lambda tmp: _fill(tmp, result, scenario, report, decel_limit_g))
     if report_error is not None:
         raise ReportFailed(out, report_error) from report_error
     return out
@@ -690,6 +702,7 @@ __all__ = [
     "ReportFailed",
     "build_summary",
     "write_results",
+    "write_folder",
     "check_target",
     "tables",
     "cars_table",

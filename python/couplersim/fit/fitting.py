@@ -438,7 +438,7 @@ def fit_deformation_tube(
     _need(records, "deformation tube")
     series = list(series or [])
     conds = _cond(records, cutoff_hz, zero)
-    trig, ks, px, pf, per = [], [], [], [], []
+    trig, ks, px, per = [], [], [], []
     sub_note = "none (the records are of the tube alone)"
     for c in conds:
         comp, _, imax = branches(c)
