@@ -5,6 +5,7 @@ its tables hold summary.json's numbers; the HTML has no external references; the
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -68,13 +69,18 @@ def test_html_tables_hold_the_summary_numbers(heavy: Path) -> None:
     for row, r in zip(rows, a["strokes"]["elements"]):
         assert row[:3] == [r["interface"], r["element"], r["kind"]]
         assert _num(row[3]) == round(r["max_deflection_mm"], 1) and _num(row[5]) == round(r["used_percent"], 1)
+        assert _num(row[4]) == round(r["capacity_mm"], 1)
         assert row[7] == ("yes" if r["exceeded"] else "no")
     assert sum(row[7] == "yes" for row in rows) == len(a["strokes"]["exceedances"]) > 0
     # deceleration
+    assert len(t["deceleration"]) - 1 == len(a["deceleration"]["cars"]) == 20
     for row, r in zip(t["deceleration"][1:], a["deceleration"]["cars"]):
         assert row[0] == r["car"] and _num(row[2]) == round(r["peak_g"], 2) and _num(row[5]) == round(r["mean_g"], 2)
     # energy per interface and per kind
-    for row, r in zip(t["energy_by_interface"][1:], a["energy"]["by_interface"]):
+    *per_interface, total = t["energy_by_interface"][1:]
+    assert len(per_interface) == len(a["energy"]["by_interface"]) == 19
+    assert total[0] == "total" and _num(total[1]) == round(e["absorbed_couplers"] + e["absorbed_car_bodies"], 1)
+    for row, r in zip(per_interface, a["energy"]["by_interface"]):
         assert row[0] == r["interface"] and _num(row[1]) == round(r["energy_kJ"], 1) and _num(row[2]) == round(r["share_percent"], 1)
     assert [(r[0], _num(r[1])) for r in t["energy_by_kind"][1:]] == [(r["kind"], round(r["energy_kJ"], 1)) for r in a["energy"]["by_kind"]]
     assert [r[0] for r in t["solid_contact"][1:]] == [r["interface"] for r in a["solid_contact"]]
@@ -84,7 +90,8 @@ def test_html_tables_hold_the_summary_numbers(heavy: Path) -> None:
     assert len(t["events"]) - 1 == len(s["events"])
 
 
-@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="pdftoppm (poppler-utils) is not installed; scripts/test.sh installs it")
+@pytest.mark.skipif(shutil.which("pdftoppm") is None and not os.environ.get("CI"),
+                    reason="pdftoppm (poppler-utils) is not installed; scripts/test.sh installs it (in CI the test runs and fails)")
 def test_pdf_opens_and_renders(heavy: Path, tmp_path: Path) -> None:
     info = subprocess.run(["pdfinfo", str(heavy / "report.pdf")], capture_output=True, text=True, check=True).stdout
     pages = int(next(l for l in info.splitlines() if l.startswith("Pages:")).split()[1])
