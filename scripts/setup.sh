@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up the development environment: a Python >= 3.11 virtualenv in .venv with numpy, pandas,
-# pyarrow, matplotlib, pytest and maturin, and the couplersim package with its compiled core built in release mode
+# pyarrow, matplotlib, pytest, maturin, the GUI server (fastapi, uvicorn, python-multipart) and its
+# test tools (httpx2, playwright), and the couplersim package with its compiled core built in release mode
 # and installed into it (editable: Python changes take effect without a rebuild; Rust changes
 # need this script again). Idempotent: safe to run again on an existing .venv.
 set -euo pipefail
@@ -36,7 +37,8 @@ else
 fi
 
 # --- Python dependencies (already-satisfied requirements are not fetched again)
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow matplotlib pytest scipy "maturin>=1.5,<2"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check numpy pandas pyarrow matplotlib pytest scipy "maturin>=1.5,<2" \
+    fastapi uvicorn python-multipart httpx2 playwright
 
 # --- Rust toolchain
 command -v cargo >/dev/null 2>&1 || { say "error: cargo (Rust) is required: https://rustup.rs"; exit 1; }
