@@ -4,7 +4,7 @@ Subcommands: ``run`` (simulate a scenario file into a results folder), ``validat
 scenario file), ``schema`` (print the JSON Schema of scenario files), ``example`` (the built-in
 example), ``paper-table`` (the paper's comparison table), ``bench`` (the benchmark suite),
 ``report`` (HTML/PDF report of a results folder), ``compare`` (overlay and tabulate runs),
-``fit`` (a component model from rig test records).
+``fit`` (a component model from rig test records), ``gui`` (the web GUI).
 
 Exit codes: 0 success, 1 the run failed (stopped early, cancelled, internal error), 2 bad
 input (bad arguments, an invalid scenario or model, an existing results folder).
@@ -387,6 +387,25 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- fit (issue 7)
 
 
+def _cmd_gui(args: argparse.Namespace) -> int:
+    import socket
+
+    try:
+        from .gui.server import is_loopback, serve
+    except ImportError as e:
+        raise Unavailable(f"the GUI needs fastapi and uvicorn ({e.name} is missing): pip install fastapi uvicorn python-multipart") from None
+    if not is_loopback(args.host) and not args.allow_remote:
+        raise BadInput(f"--host {args.host} is not a loopback address: the GUI is for this machine only; add --allow-remote to serve other machines (no authentication!)")
+    with socket.socket(socket.AF_INET6 if ":" in args.host else socket.AF_INET) as s:
+        try:
+            s.bind((args.host, args.port))
+        except OSError as e:
+            raise BadInput(f"cannot listen on {args.host}:{args.port} ({e.strerror}); choose another --port") from None
+    serve(Path(args.workdir).expanduser(), host=args.host, port=args.port, open_browser=not args.no_browser,
+          allow_remote=args.allow_remote, workers=args.workers)
+    return EXIT_OK
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     from . import fit as cfit
 
@@ -630,6 +649,26 @@ def build_parser() -> argparse.ArgumentParser:
     fi.add_argument("--json", metavar="FILE", help="also write the fit report and validation as JSON")
     fi.add_argument("--force", action="store_true", help="replace an existing item")
     fi.set_defaults(func=_cmd_fit)
+
+    gu = _sub(
+        sub,
+        "gui",
+        "start the web GUI (pre-processing, runs, post-processing) in the browser",
+        "Starts a local web server on 127.0.0.1 and opens the browser: open or upload a\n"
+        "scenario, edit trains, couplers, solver; browse and edit the component library; run\n"
+        "(queued, with progress and cancel); read speeds, force-stroke, energy balance, the\n"
+        "energy and assessment tables; download results; compare runs. Everything is served\n"
+        "from the package (works offline). Runs, saved scenarios and edited components live in\n"
+        "the workspace (--workdir). The HTTP API is at /openapi.json (docs/gui.md). Ctrl-C stops.",
+        ["couplersim gui", "couplersim gui --port 8800 --no-browser", "couplersim gui --workdir ./gui-work"],
+    )
+    gu.add_argument("--port", type=int, default=8765, metavar="N", help="TCP port (default 8765)")
+    gu.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; others need --allow-remote)")
+    gu.add_argument("--allow-remote", action="store_true", help="allow a non-loopback --host (anyone who can reach it can run simulations)")
+    gu.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    gu.add_argument("--workdir", default="~/.couplersim/gui", metavar="DIR", help="workspace: runs/, library/ (user components), scenarios/ (default ~/.couplersim/gui)")
+    gu.add_argument("--workers", type=_count, default=1, metavar="N", help="runs at a time (default 1)")
+    gu.set_defaults(func=_cmd_gui)
     return p
 
 
