@@ -97,7 +97,7 @@ function inputValue(input) {
   if (t === "bool") return input.checked;
   const v = input.value.trim();
   if (v === "") return undefined;
-  if (t === "number") { const n = Number(v); return Number.isFinite(n) ? n : v; }
+  if (t === "number" || t === "carmass") { const n = Number(v); return Number.isFinite(n) ? n : v; }
   return v;
 }
 
