@@ -18,6 +18,19 @@ if ! command -v pdftoppm >/dev/null 2>&1; then
     fi
 fi
 
+# Chromium (Debian's chromium package) for the browser tests of the GUI, tests/python/test_gui_browser.py
+# (driven by Playwright; in CI they fail rather than skip without it)
+if [ ! -x /usr/bin/chromium ]; then
+    echo "[test] installing chromium with apt-get (browser tests of the GUI)" >&2
+    if command -v apt-get >/dev/null 2>&1; then
+        export DEBIAN_FRONTEND=noninteractive
+        apt-get install -y -q chromium >&2 || { apt-get update -q >&2 && apt-get install -y -q chromium >&2; } ||
+            echo "[test] warning: could not install chromium; the GUI browser tests will be skipped (fail in CI)" >&2
+    else
+        echo "[test] warning: /usr/bin/chromium missing and no apt-get; the GUI browser tests will be skipped (fail in CI)" >&2
+    fi
+fi
+
 # the build environment maturin uses, so cargo shares pyo3's build configuration with it
 # instead of rebuilding pyo3 (and again at the next setup)
 export VIRTUAL_ENV="$(pwd)/.venv"

@@ -201,8 +201,9 @@ def test_edit_curve_point_changes_the_plot(page: object) -> None:
     assert pg.locator("#curve-table input.invalid[data-row='5'][data-col='1']").count() == 1  # type: ignore[attr-defined]
     msg = pg.text_content("#item-error")  # type: ignore[attr-defined]
     assert "data row 6" in msg and "loading" in msg
+    assert "must increase strictly" in pg.text_content("#item-row-error")  # type: ignore[attr-defined]
     # the message sits right under the row it concerns
-    assert pg.evaluate("() => document.querySelector(\"#curve-table tr.bad[data-row='5']\").nextElementSibling.id") == "item-error"  # type: ignore[attr-defined]
+    assert pg.evaluate("() => document.querySelector(\"#curve-table tr.bad[data-row='5']\").nextElementSibling.id") == "item-row-error"  # type: ignore[attr-defined]
     _shot(pg, "08_curve_point_error.png")
     # fix it and save a copy into the user library
     pg.fill("#curve-table input[data-row='5'][data-col='1']", "225.6")  # type: ignore[attr-defined]

@@ -559,17 +559,19 @@ function renderItem() {
     prov,
     it.plot && it.plot.members ? el("p", { class: "small", text: it.kind === "assembly" ? "members: " + it.plot.members.map(m => `${m.name} (${m.kind})`).join(" → ") : "" }) : null,
     it.plot && it.plot.mass_t !== undefined ? el("p", { text: `mass ${fmt(it.plot.mass_t, 4)} t, body end: ${it.plot.body_end || "none"}` }) : null,
-    el("div", { id: "item-plot", class: "plot" }),
-    el("div", { id: "item-error", class: "error-banner hidden" }),
-    Object.keys(ed.params).length ? el("h3", { text: "Parameters" }) : null, Object.keys(ed.params).length ? params : null,
-    ed.table ? el("h3", { text: "Curve table" }) : null,
-    ed.table ? el("div", {}, el("table", { class: "data curve-table", id: "curve-table" }), el("button", { text: "add row", onclick: () => { ed.table.rows.push([...ed.table.rows[ed.table.rows.length - 1]]); renderCurveTable(); scheduleCheck(); } })) : null,
-    ed.table ? el("label", { class: "file" }, "import curve table (CSV, units in the header) ", el("input", { type: "file", accept: ".csv,text/csv", id: "import-csv", onchange: importCsv })) : null,
     el("div", { class: "actions" },
       el("label", {}, "save as ", el("input", { id: "item-save-name", value: saveName, size: 28 })),
       el("button", { class: "primary", text: "Save to user library", onclick: saveItem, id: "item-save" }),
       it.source === "user" ? el("button", { text: "delete", onclick: deleteItem }) : null,
       el("span", { id: "item-status", class: "muted", text: it.source === "user" ? "" : "reference items are read-only; saving writes a copy into the user library" })),
+    el("div", { id: "item-error", class: "error-banner hidden" }),
+    el("div", { class: "item-grid" },
+      el("div", { class: "item-plot-box" }, el("div", { id: "item-plot", class: "plot" })),
+      el("div", {},
+        Object.keys(ed.params).length ? el("h3", { text: "Parameters" }) : null, Object.keys(ed.params).length ? params : null,
+        ed.table ? el("h3", { text: "Curve table" }) : null,
+        ed.table ? el("label", { class: "file" }, "import curve table (CSV, units in the header) ", el("input", { type: "file", accept: ".csv,text/csv", id: "import-csv", onchange: importCsv })) : null,
+        ed.table ? el("div", {}, el("table", { class: "data curve-table", id: "curve-table" }), el("button", { text: "add row", onclick: () => { ed.table.rows.push([...ed.table.rows[ed.table.rows.length - 1]]); renderCurveTable(); scheduleCheck(); } })) : null)),
   );
   if (ed.table) renderCurveTable();
   plotItem(it.plot);
@@ -614,6 +616,7 @@ function showItemError(err) {
   $$("#item-view .invalid").forEach(e => e.classList.remove("invalid"));
   $$("#item-view .bad").forEach(e => e.classList.remove("bad"));
   $$("#item-view .params .err").forEach(e => { e.textContent = ""; });
+  $$("#item-row-error").forEach(e => e.remove());
   if (!err) { box.classList.add("hidden"); return; }
   box.textContent = err.message;
   box.classList.remove("hidden");
@@ -623,7 +626,8 @@ function showItemError(err) {
       tr.classList.add("bad");
       const cell = err.table_column !== null && err.table_column !== undefined ? $(`input[data-row="${err.table_row}"][data-col="${err.table_column}"]`) : null;
       if (cell) cell.classList.add("invalid");
-      tr.after(box);  // the message right below the row it concerns
+      // the message right below the row it concerns
+      tr.after(el("tr", { id: "item-row-error" }, el("td", { colspan: tr.cells.length, class: "err", text: shortError(err) + (err.row ? ` (row ${err.row})` : "") })));
     }
   } else if (err.key) {
     const inp = $$("#item-view [data-param]").find(i => err.key === i.dataset.param || err.key.startsWith(i.dataset.param));
@@ -645,14 +649,14 @@ async function checkItem() {
 function plotItem(plot) {
   if (!plot) return;
   const traces = plot.curves.map((c, i) => ({ x: c.x, y: c.y, name: c.label, type: "scatter", mode: "lines+markers", marker: { size: 4 }, line: { color: PALETTE[i % 10], dash: c.dash ? "dot" : "solid" } }));
-  Plotly.react("item-plot", traces, layout(plot.x_label, plot.y_label), PLOT_CONFIG);
+  Plotly.react("item-plot", traces, layout(plot.x_label, plot.y_label, { legend: { orientation: "h", y: -0.2, font: { size: 10 } }, margin: { l: 60, r: 10, t: 10, b: 20 } }), PLOT_CONFIG);
 }
 function plotRawTable() {
   const t = S.itemEdit.table;
   if (!t) return;
   const x = t.rows.map(r => r[0]);
   const traces = t.columns.slice(1).map((c, j) => ({ x, y: t.rows.map(r => r[j + 1]), name: `${c} (as entered, invalid)`, type: "scatter", mode: "lines+markers", line: { color: PALETTE[(j + 3) % 10] } }));
-  Plotly.react("item-plot", traces, layout(t.columns[0], "value"), PLOT_CONFIG);
+  Plotly.react("item-plot", traces, layout(t.columns[0], "value", { legend: { orientation: "h", y: -0.2, font: { size: 10 } }, margin: { l: 60, r: 10, t: 10, b: 20 } }), PLOT_CONFIG);
 }
 async function saveItem() {
   const name = $("#item-save-name").value.trim();
