@@ -474,3 +474,17 @@ def test_library_fit_from_rig_records(client: TestClient) -> None:
     assert r.status_code == 422
     r = client.post("/api/library/fit", data={"kind": "car_body", "name": "x2"}, files=[("files", ("bad.csv", "time_s,force\n1,2\n", "text/csv"))])
     assert r.status_code == 422 and "bad.csv" in detail(r)["message"]
+
+
+def test_coupler_per_interface(client: TestClient) -> None:
+    doc = heavy_doc(client)
+    doc["trains"][0]["intermediate_coupler_at"] = {"1": "end_coupler"}
+    r = client.post("/api/scenario/validate", json={"doc": doc})
+    assert r.status_code == 200, r.text
+    assert 'intermediate_coupler_at = { 1 = "end_coupler" }' in r.json()["toml"]
+    doc["trains"][0]["intermediate_coupler_at"] = {"1": "end_couplr"}
+    err = detail(client.post("/api/scenario/validate", json={"doc": doc}))["error"]
+    assert err["field"] == "trains[0].intermediate_coupler_at.1" and err["matches"][0] == "end_coupler"
+    doc["trains"][0]["intermediate_coupler_at"] = {"12": "end_coupler"}
+    err = detail(client.post("/api/scenario/validate", json={"doc": doc}))["error"]
+    assert err["field"] == "trains[0].intermediate_coupler_at.12" and "not an interface" in err["reason"]

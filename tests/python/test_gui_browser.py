@@ -229,3 +229,38 @@ def test_validation_error_next_to_its_field(page: object) -> None:
     pg.fill("input[data-key='trains[1].cars[2].mass_t']", "-3")  # type: ignore[attr-defined]
     pg.wait_for_selector("input[data-key='trains[1].cars[2].mass_t'].invalid", timeout=10000)  # type: ignore[attr-defined]
     assert "must be positive" in pg.text_content("input[data-key='trains[1].cars[2].mass_t'] + .err")  # type: ignore[attr-defined]
+
+
+def test_compare_two_runs(page: object, server: str) -> None:
+    """Two runs (15 and 20 km/h, 0.5 s, queued over the API as a script would) compared on the page."""
+    import httpx2 as httpx
+
+    doc = httpx.get(f"{server}/api/examples/scenarios/paper/heavy_collision_25kmh.toml").json()["doc"]
+    doc["solver"]["duration_s"] = 0.5
+    ids = []
+    for v in (15, 20):
+        doc["collision"]["speed_kmh"] = v
+        ids.append(httpx.post(f"{server}/api/runs", json={"doc": doc, "label": f"{v} km/h, 0.5 s"}).json()["id"])
+    for rid in ids:
+        t0 = time.monotonic()
+        while httpx.get(f"{server}/api/runs/{rid}").json()["state"] != "done":
+            assert time.monotonic() - t0 < 60
+            time.sleep(0.1)
+    pg = page
+    pg.click("#tabs button[data-tab='compare']")  # type: ignore[attr-defined]
+    pg.wait_for_selector(f"#cmp-a option[value='{ids[0]}']", state="attached", timeout=10000)  # type: ignore[attr-defined]
+    pg.select_option("#cmp-a", ids[0])  # type: ignore[attr-defined]
+    pg.select_option("#cmp-b", ids[1])  # type: ignore[attr-defined]
+    pg.click("#cmp-btn")  # type: ignore[attr-defined]
+    pg.wait_for_selector("#cmp-figures tbody tr", timeout=20000)  # type: ignore[attr-defined]
+    first = pg.eval_on_selector("#cmp-figures tbody tr", "tr => Array.from(tr.cells).map(td => td.textContent)")  # type: ignore[attr-defined]
+    assert [float(x) for x in first[1:4]] == [15.0, 20.0, 5.0]
+    assert _traces(pg, "plot-cmp-speeds") == 40
+    _shot(pg, "10_compare_15_vs_20kmh.png")
+    # a per-interface coupler override in the scenario form stays valid
+    pg.click("#tabs button[data-tab='scenario']")  # type: ignore[attr-defined]
+    pg.click("#open-example")  # type: ignore[attr-defined]
+    pg.wait_for_selector("#scenario-status.ok", timeout=20000)  # type: ignore[attr-defined]
+    pg.select_option("select[data-key='trains[0].intermediate_coupler_at.1']", "end_coupler")  # type: ignore[attr-defined]
+    pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('intermediate_coupler_at = { 1 = \"end_coupler\" }')", timeout=10000)  # type: ignore[attr-defined]
+    pg.wait_for_selector("#scenario-status.ok", timeout=10000)  # type: ignore[attr-defined]

@@ -217,7 +217,12 @@ function renderTrains() {
       const type = el("select", { "data-key": `trains[${i}].cars[${j}]`, "data-type": "cartype" }, ...opts(S.options.car_types.map(c => c.name), carType(c), { none: "(no type)" }));
       const tm = typeMass(carType(c));
       const mass = el("input", { type: "number", step: "any", value: carMass(c), placeholder: tm !== null ? fmt(tm, 4) : "", "data-key": `trains[${i}].cars[${j}].mass_t`, "data-type": "carmass" });
-      return el("tr", {}, el("td", { text: `${t.name || "?"}${j + 1}` }), el("td", {}, type, el("div", { class: "err" })), el("td", {}, mass, el("div", { class: "err" })));
+      const at = (t.intermediate_coupler_at || {})[String(j + 1)];
+      const coupler = j < cars.length - 1
+        ? el("select", { "data-key": `trains[${i}].intermediate_coupler_at.${j + 1}`, "data-type": "coupler_at" }, ...opts(S.options.couplers, at, { none: "(train's intermediate coupler)" }))
+        : null;
+      return el("tr", {}, el("td", { text: `${t.name || "?"}${j + 1}` }), el("td", {}, type, el("div", { class: "err" })), el("td", {}, mass, el("div", { class: "err" })),
+        el("td", {}, coupler, coupler ? el("div", { class: "err" }) : null));
     });
     const fs = el("fieldset", { class: "train" },
       el("legend", { text: `Train ${t.name || i + 1}` + (t.name === movingTrain() ? " (moving)" : " (standing)") }),
@@ -227,7 +232,7 @@ function renderTrains() {
       field("friction curve", sel("friction", S.options.friction, "—")),
       field("end coupler", sel("end_coupler", S.options.couplers, "(none: body ends meet)")),
       field("intermediate coupler", sel("intermediate_coupler", S.options.couplers, "—")),
-      el("table", { class: "data cars" }, el("thead", {}, el("tr", {}, el("th", { text: "car" }), el("th", { text: "type" }), el("th", { text: "mass, t (blank: the type's)" }))), el("tbody", {}, rows)),
+      el("table", { class: "data cars" }, el("thead", {}, el("tr", {}, el("th", { text: "car" }), el("th", { text: "type" }), el("th", { text: "mass, t (blank: the type's)" }), el("th", { text: "coupler to the next car" }))), el("tbody", {}, rows)),
     );
     box.append(fs);
   });
@@ -242,6 +247,10 @@ function onFormInput(ev) {
     const cars = train.cars || (train.cars = []);
     while (cars.length < n) cars.push(cars.length ? JSON.parse(JSON.stringify(cars[cars.length - 1])) : (S.options.car_types[0] || {}).name);
     cars.length = n;
+    if (train.intermediate_coupler_at) {
+      for (const k of Object.keys(train.intermediate_coupler_at)) if (Number(k) >= n) delete train.intermediate_coupler_at[k];
+      if (!Object.keys(train.intermediate_coupler_at).length) delete train.intermediate_coupler_at;
+    }
     renderTrains();
   } else if (t === "cartype" || t === "carmass") {
     const carKey = t === "cartype" ? key : key.replace(/\.mass_t$/, "");
@@ -253,6 +262,13 @@ function onFormInput(ev) {
     else { v = {}; if (type) v.type = type; v.mass_t = mass; }
     setPath(S.doc, carKey, v);
     if (t === "cartype") renderTrains();
+  } else if (t === "coupler_at") {
+    const m = key.match(/^trains\[(\d+)\]\.intermediate_coupler_at\.(\d+)$/);
+    const train = S.doc.trains[Number(m[1])];
+    const at = Object.assign({}, train.intermediate_coupler_at || {});
+    const v = inputValue(input);
+    if (v === undefined) delete at[m[2]]; else at[m[2]] = v;
+    if (Object.keys(at).length) train.intermediate_coupler_at = at; else delete train.intermediate_coupler_at;
   } else {
     setPath(S.doc, key, inputValue(input));
     if (key === "collision.kind" || key === "solver.method") updateVisibility();
