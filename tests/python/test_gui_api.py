@@ -488,3 +488,16 @@ def test_coupler_per_interface(client: TestClient) -> None:
     doc["trains"][0]["intermediate_coupler_at"] = {"12": "end_coupler"}
     err = detail(client.post("/api/scenario/validate", json={"doc": doc}))["error"]
     assert err["field"] == "trains[0].intermediate_coupler_at.12" and "not an interface" in err["reason"]
+
+
+def test_cli_gui_refuses_remote_and_busy_port(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    assert main(["gui", "--host", "0.0.0.0", "--no-browser", "--workdir", str(tmp_path)]) == 2
+    assert "--allow-remote" in capsys.readouterr().err
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert main(["gui", "--port", str(port), "--no-browser", "--workdir", str(tmp_path)]) == 2
+        assert "choose another --port" in capsys.readouterr().err

@@ -131,6 +131,7 @@ def test_run_25kmh_example_at_20kmh(page: object, server: str) -> None:
     pg.wait_for_selector("#scenario-status.ok", timeout=20000)  # type: ignore[attr-defined]
     assert pg.input_value("#f-speed") == "25"  # type: ignore[attr-defined]
     pg.fill("#f-speed", "20")  # type: ignore[attr-defined]
+    pg.fill("#f-name", "heavy_collision_20kmh")  # type: ignore[attr-defined]
     pg.fill("#save-name", "heavy_collision_20kmh")  # type: ignore[attr-defined]
     pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('speed_kmh = 20')", timeout=10000)  # type: ignore[attr-defined]
     pg.wait_for_selector("#scenario-status.ok", timeout=10000)  # type: ignore[attr-defined]
@@ -151,7 +152,7 @@ def test_run_25kmh_example_at_20kmh(page: object, server: str) -> None:
 
     summary = httpx.get(f"{server}/api/runs/{run_id}/files/summary.json").json()
     e = summary["energy_kJ"]
-    assert summary["scenario"]["name"] == "heavy_collision_25kmh"
+    assert summary["scenario"]["name"] == "heavy_collision_20kmh"
     rows = pg.eval_on_selector_all(  # type: ignore[attr-defined]
         "#table-energy tbody tr", "trs => trs.map(tr => Array.from(tr.cells).map(td => [td.textContent, td.dataset.value ?? null]))")
     labels = [r[0][0] for r in rows]
@@ -264,3 +265,19 @@ def test_compare_two_runs(page: object, server: str) -> None:
     pg.select_option("select[data-key='trains[0].intermediate_coupler_at.1']", "end_coupler")  # type: ignore[attr-defined]
     pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('intermediate_coupler_at = { 1 = \"end_coupler\" }')", timeout=10000)  # type: ignore[attr-defined]
     pg.wait_for_selector("#scenario-status.ok", timeout=10000)  # type: ignore[attr-defined]
+
+
+def test_cancel_button(page: object) -> None:
+    """A long run (the full 5 s of the heavy collision) cancelled from the page."""
+    pg = page
+    pg.click("#open-example")  # type: ignore[attr-defined]
+    pg.wait_for_selector("#scenario-status.ok", timeout=20000)  # type: ignore[attr-defined]
+    pg.fill("#f-dt", "0.05")  # type: ignore[attr-defined]
+    pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('dt_ms = 0.05')", timeout=10000)  # type: ignore[attr-defined]
+    pg.click("#run-btn")  # type: ignore[attr-defined]
+    pg.wait_for_function("() => /running/.test(document.querySelector('#scenario-run-label').textContent)", timeout=30000)  # type: ignore[attr-defined]
+    pg.click("#scenario-run-cancel")  # type: ignore[attr-defined]
+    pg.click("#tabs button[data-tab='runs']")  # type: ignore[attr-defined]
+    pg.wait_for_selector("#runs-table tbody tr:first-child td.state-cancelled", timeout=30000)  # type: ignore[attr-defined]
+    assert "cancelled at t =" in pg.text_content("#runs-table tbody tr:first-child")  # type: ignore[attr-defined]
+    _shot(pg, "11_runs_cancelled.png")
