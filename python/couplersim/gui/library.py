@@ -128,7 +128,7 @@ def element_curves(el_dict: dict[str, Any]) -> list[dict[str, Any]]:
         s = np.asarray(m["stroke"]) * 1e3
         return [{"label": f"{el_dict.get('name')}: {v:.3g} m/s", "x": _arr(s), "y": _arr(np.asarray(m["force"][j]) * 1e-3), "velocity_mps": float(v)}
                 for j, v in enumerate(m["velocity"])]
-    return [{"label": c.label, "x": _arr(c.x_mm), "y": _arr(c.f_kN), "dash": c.style != "-"} for c in characteristic(el_dict, x_max_mm=100.0)]
+    return [{"label": c.label, "x": _arr(c.x_mm), "y": _arr(c.f_kN), "dash": c.style == ":"} for c in characteristic(el_dict, x_max_mm=100.0)]
 
 
 def _leaf_dicts(node_dict: dict[str, Any]) -> list[dict[str, Any]]:
