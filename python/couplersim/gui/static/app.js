@@ -346,7 +346,7 @@ function showValidation(detail, desc) {
   }
   $("#run-btn").disabled = false;
   if (desc) {
-    const trains = desc.trains.map(t => `${t.name}: ${t.cars} cars${t.moving ? " (moving)" : ""}${t.braked ? ", braked" : ""}`).join("; ");
+    const trains = desc.trains.map(t => `${t.name ? t.name + ": " : ""}${t.cars} car${t.cars === 1 ? "" : "s"}${t.moving ? " (moving)" : ""}${t.braked ? ", braked" : ""}`).join("; ");
     status.textContent = `valid — ${desc.cars} cars, ${desc.interfaces.length} interfaces${trains ? " (" + trains + ")" : ""}`;
     status.className = "ok";
     for (const w of desc.warnings || []) warn.append(el("li", { text: "warning: " + w }));
