@@ -165,6 +165,10 @@ class RunData:
         return str(sc.get("title") or sc.get("name") or self.label)
 
     @property
+    def car_names(self) -> list[str]:
+        return [c["name"] for c in self.summary.get("cars", [])] or list(pd.unique(self.cars["car"]))
+
+    @property
     def interface_names(self) -> list[str]:
         return [i["name"] for i in self.summary.get("interfaces", [])] or list(pd.unique(self.interfaces["interface"]))
 
@@ -183,6 +187,12 @@ class RunData:
             names, time, vals = wide_arrays(getattr(self, table), item, value)
             self._wide[key] = pd.DataFrame(vals, index=pd.Index(time, name="time_s"), columns=names)
         return self._wide[key]
+
+    def element_frame(self, interface: str, value: str) -> pd.DataFrame:
+        """(time × element) frame of ``value`` for the elements of ``interface`` (short names)."""
+        el = self.elements
+        names, time, vals = wide_arrays(el[el["interface"] == interface], "element", value)
+        return pd.DataFrame(vals, index=pd.Index(time, name="time_s"), columns=names)
 
     def element_kinds(self) -> dict[tuple[str, str], tuple[str, str]]:
         """(interface, element) -> (kind, category) from the summary."""

@@ -415,6 +415,9 @@ function renderRuns() {
 async function refreshRuns() {
   try { S.runs = await api("GET", "/api/runs"); } catch (e) { return; }
   renderRuns();
+  // runs finished since the last poll (also ones queued over the API) become choosable at once
+  const doneIds = S.runs.filter(r => r.state === "done").map(r => r.id).join(",");
+  if (doneIds !== S.doneIds) { S.doneIds = doneIds; fillRunSelects(); }
   if (S.watch) {
     const r = S.runs.find(x => x.id === S.watch);
     if (r) {
