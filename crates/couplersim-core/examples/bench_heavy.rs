@@ -1,0 +1,59 @@
+//! Timing harness for issue 5: runs a model JSON (the core's serde form, e.g. the heavy
+//! collision dumped from Python) with the two B1 settings of `couplersim bench` (dopri5
+//! rtol 1e-3 atol 1e-9, RK4 dt 0.4 ms; output every 1 ms, 5 s) N times each and prints the
+//! median wall time, the solver counters, the time per rhs evaluation and the energy figures.
+//!
+//! Usage: cargo run --release --example bench_heavy -- MODEL.json [N] [dopri5|rk4|both]
+//! Environment: NO_KINKS=1 runs with locate_kinks = false, NO_EVENTS=1 with locate_events = false.
+use couplersim_core::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let spec: ModelSpec = serde_json::from_str(&std::fs::read_to_string(&args[1]).expect("model file")).expect("model JSON");
+    let n: usize = args.get(2).map(|s| s.parse().expect("N")).unwrap_or(5);
+    let which = args.get(3).map(|s| s.as_str()).unwrap_or("both");
+    let model = Model::compile(&spec).expect("model compiles");
+    let kinks = std::env::var("NO_KINKS").is_err();
+    let events = std::env::var("NO_EVENTS").is_err();
+    let base = Options { t_end: 5.0, output_dt: Some(1e-3), locate_kinks: kinks, locate_events: events, ..Default::default() };
+    let mut cases = Vec::new();
+    if which != "rk4" {
+        cases.push(("dopri5 rtol 1e-3", Options { method: Method::Dopri5, rtol: 1e-3, atol: 1e-9, ..base.clone() }));
+    }
+    if which != "dopri5" {
+        cases.push(("rk4 dt 0.4 ms", Options { method: Method::Rk4, dt: 4e-4, ..base.clone() }));
+    }
+    for (label, o) in cases {
+        let mut walls = Vec::new();
+        let mut last = None;
+        for _ in 0..n {
+            let t0 = std::time::Instant::now();
+            let r = simulate(&model, &o, &mut |_| true).expect("run");
+            walls.push(t0.elapsed().as_secs_f64());
+            last = Some(r);
+        }
+        walls.sort_by(|a, b| a.total_cmp(b));
+        let med = walls[walls.len() / 2];
+        let r = last.unwrap();
+        let s = r.summary();
+        let st = &r.stats;
+        println!(
+            "{label}: median {:.1} ms (min {:.1}) | steps {} rejected {} event_steps {} events {} rhs {} ({:.2} us/rhs) | \
+             couplers {:.3} kJ bodies {:.3} kJ friction {:.3} kJ final KE {:.3} kJ | balance {:.3e} max {:.3e}",
+            med * 1e3,
+            walls[0] * 1e3,
+            st.steps,
+            st.rejected,
+            st.event_steps,
+            st.events_located,
+            st.rhs_evaluations,
+            med * 1e6 / st.rhs_evaluations as f64,
+            s.absorbed_couplers_j / 1e3,
+            s.absorbed_car_bodies_j / 1e3,
+            s.friction_j / 1e3,
+            s.final_kinetic_j / 1e3,
+            s.balance_error,
+            s.max_abs_balance_error
+        );
+    }
+}
