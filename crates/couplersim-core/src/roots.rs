@@ -7,6 +7,8 @@ pub struct Root {
     /// final bracket: r(lo) <= 0 <= r(hi); lo == hi when an exact root was hit
     pub lo: f64,
     pub hi: f64,
+    /// slope of r at the last evaluation (at x when an exact root was hit)
+    pub slope: f64,
     pub converged: bool,
 }
 
@@ -14,12 +16,20 @@ pub struct Root {
 /// residual and its slope (may be 0 or huge). Starts at `x0` with a typical scale `scale`.
 /// Stops when |r| <= `tol_r` or the bracket is narrower than `tol_x`. At a jump the root is the
 /// jump location: the caller distributes what is left of the residual.
-pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f64, tol_r: f64, tol_x: f64) -> Root {
-    let (mut f, mut df) = r(x0);
+///
+/// `bracket`: a narrow interval that probably holds the root (the final bracket of the last
+/// solve, at a jump). The iteration then starts at its lower end, and a step that would go
+/// beyond its upper end tries that end first: at a jump that has not moved, Newton would
+/// otherwise bisect its way back to it from far away.
+pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f64, tol_r: f64, tol_x: f64, bracket: Option<(f64, f64)>) -> Root {
+    let (mut x, mut cap) = match bracket {
+        Some((a, b)) if a < b => (a, b),
+        _ => (x0, f64::INFINITY),
+    };
+    let (mut f, mut df) = r(x);
     if f.abs() <= tol_r {
-        return Root { x: x0, lo: x0, hi: x0, converged: true };
+        return Root { x, lo: x, hi: x, slope: df, converged: true };
     }
-    let mut x = x0;
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     let (mut f_lo, mut f_hi) = (f64::NAN, f64::NAN); // residuals at the bracket ends
     if f < 0.0 {
@@ -47,12 +57,15 @@ pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f6
                 step *= 4.0;
             }
         }
+        if xn >= cap && cap < hi {
+            // the hinted upper end, once
+            xn = cap;
+            cap = f64::INFINITY;
+        }
         x = xn;
-        let (fx, dfx) = r(x);
-        f = fx;
-        df = dfx;
+        (f, df) = r(x);
         if f.abs() <= tol_r {
-            return Root { x, lo: x, hi: x, converged: true };
+            return Root { x, lo: x, hi: x, slope: df, converged: true };
         }
         if f < 0.0 {
             lo = x;
@@ -64,10 +77,10 @@ pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f6
         if lo.is_finite() && hi.is_finite() && hi - lo <= tol_x {
             // a jump: report the end whose residual is smaller
             let x = if f_lo.abs() <= f_hi.abs() { lo } else { hi };
-            return Root { x, lo, hi, converged: true };
+            return Root { x, lo, hi, slope: df, converged: true };
         }
     }
-    Root { x, lo, hi, converged: false }
+    Root { x, lo, hi, slope: df, converged: false }
 }
 
 #[cfg(test)]
@@ -76,7 +89,7 @@ mod tests {
 
     #[test]
     fn smooth_root() {
-        let r = solve_increasing(|x| (x * x * x + x - 10.0, 3.0 * x * x + 1.0), 0.0, 1.0, 1e-13, 1e-15);
+        let r = solve_increasing(|x| (x * x * x + x - 10.0, 3.0 * x * x + 1.0), 0.0, 1.0, 1e-13, 1e-15, None);
         assert!(r.converged);
         assert!((r.x.powi(3) + r.x - 10.0).abs() < 1e-12);
     }
@@ -84,7 +97,7 @@ mod tests {
     #[test]
     fn root_at_a_jump() {
         // r jumps from -1 to +1 at x = 3
-        let r = solve_increasing(|x| (if x < 3.0 { -1.0 } else { 1.0 }, 0.0), 0.0, 1.0, 1e-12, 1e-10);
+        let r = solve_increasing(|x| (if x < 3.0 { -1.0 } else { 1.0 }, 0.0), 0.0, 1.0, 1e-12, 1e-10, None);
         assert!(r.converged);
         assert!((r.x - 3.0).abs() < 1e-9);
         assert!(r.lo < 3.0 && r.hi >= 3.0);
@@ -92,7 +105,31 @@ mod tests {
 
     #[test]
     fn flat_part_then_slope() {
-        let r = solve_increasing(|x| (if x < 1.0 { -2.0 } else { x - 3.0 }, if x < 1.0 { 0.0 } else { 1.0 }), -5.0, 0.5, 1e-12, 1e-12);
+        let r = solve_increasing(|x| (if x < 1.0 { -2.0 } else { x - 3.0 }, if x < 1.0 { 0.0 } else { 1.0 }), -5.0, 0.5, 1e-12, 1e-12, None);
         assert!((r.x - 3.0).abs() < 1e-10);
+    }
+
+    #[test]
+    fn hinted_bracket_finds_the_jump_at_once() {
+        // r jumps from -1 to +1 at x = 3; the last solve's bracket is handed over
+        let jump = |x: f64| (if x < 3.0 { -1.0 } else { 1.0 }, 0.0);
+        let cold = solve_increasing(jump, 0.0, 1.0, 1e-12, 1e-10, None);
+        let mut n = 0;
+        let warm = solve_increasing(
+            |x| {
+                n += 1;
+                jump(x)
+            },
+            0.0,
+            1.0,
+            1e-12,
+            1e-10,
+            Some((cold.lo, cold.hi)),
+        );
+        assert!(warm.converged && n == 2, "{n} evaluations");
+        assert_eq!((warm.lo, warm.hi), (cold.lo, cold.hi));
+        // a smooth root inside the hinted bracket's reach is still found by Newton
+        let r = solve_increasing(|x| (x - 2.5, 1.0), 0.0, 1.0, 1e-12, 1e-12, Some((2.0, 2.0 + 1e-10)));
+        assert!((r.x - 2.5).abs() < 1e-12);
     }
 }

@@ -304,9 +304,7 @@ fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old:
         }
         end.modes[j] = new;
     }
-    hist.leaves.copy_from_slice(&end.leaves);
-    hist.node_force.copy_from_slice(&end.node_force);
-    hist.modes.copy_from_slice(&end.modes);
+    hist.take(end);
     recompute
 }
 
@@ -374,9 +372,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
     // the state at t = 0 defines the initial regimes
     rhs(m, &lay, &hist, 0.0, &y, &mut f0, &mut st.end)?;
     st.rhs_evals += 1;
-    hist.leaves.copy_from_slice(&st.end.leaves);
-    hist.node_force.copy_from_slice(&st.end.node_force);
-    hist.modes.copy_from_slice(&st.end.modes);
+    hist.take(&st.end);
     let mut rec = Recorder::new(m, &lay, o, e0);
     rec.record(m, &lay, 0.0, &y, &st.end);
 

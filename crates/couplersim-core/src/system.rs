@@ -46,11 +46,24 @@ impl Layout {
     }
 }
 
+/// How the force of a series node was last solved: where the next solve starts.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SeriesMemo {
+    /// total deflection of the static members
+    pub target: f64,
+    /// their compliance (the residual's slope) at the solution
+    pub slope: f64,
+    /// final bracket of the solve (lo < hi at a jump)
+    pub lo: f64,
+    pub hi: f64,
+}
+
 /// Committed history: what only an accepted step may change.
 #[derive(Debug, Clone)]
 pub struct History {
     pub leaves: Vec<LeafState>,
     pub node_force: Vec<f64>,
+    pub series: Vec<SeriesMemo>,
     pub modes: Vec<Mode>,
 }
 
@@ -59,8 +72,17 @@ impl History {
         History {
             leaves: vec![LeafState::default(); m.leaves.len()],
             node_force: vec![0.0; m.nodes.len()],
+            series: vec![SeriesMemo::default(); m.nodes.len()],
             modes: m.cars.iter().map(|c| if c.friction.is_some() { Mode::Stuck } else { Mode::Free }).collect(),
         }
+    }
+
+    /// Commit the trial states of an evaluation.
+    pub fn take(&mut self, end: &Scratch) {
+        self.leaves.copy_from_slice(&end.leaves);
+        self.node_force.copy_from_slice(&end.node_force);
+        self.series.copy_from_slice(&end.series);
+        self.modes.copy_from_slice(&end.modes);
     }
 }
 
@@ -69,6 +91,7 @@ impl History {
 pub struct Scratch {
     pub leaves: Vec<LeafState>,
     pub node_force: Vec<f64>,
+    pub series: Vec<SeriesMemo>,
     pub modes: Vec<Mode>,
     pub iface_force: Vec<f64>,
     pub iface_defl: Vec<f64>,
@@ -85,6 +108,7 @@ impl Scratch {
         Scratch {
             leaves: vec![LeafState::default(); m.leaves.len()],
             node_force: vec![0.0; m.nodes.len()],
+            series: vec![SeriesMemo::default(); m.nodes.len()],
             modes: vec![Mode::Free; n],
             iface_force: vec![0.0; m.interfaces.len()],
             iface_defl: vec![0.0; m.interfaces.len()],
@@ -144,7 +168,17 @@ impl<'a> Eval<'a> {
                     self.force(*k, d, rate)?
                 } else {
                     let offset: f64 = rates.iter().map(|&(_, j)| self.s[j]).sum();
-                    let (f, bracket) = self.series_force(n, statics, d - offset)?;
+                    // the members' (deflection, compliance); a small stack buffer keeps the
+                    // step loop free of allocation for usual assemblies
+                    let mut stack = [(0.0, 0.0); 16];
+                    let mut heap = Vec::new();
+                    let dc: &mut [(f64, f64)] = if statics.len() <= stack.len() {
+                        &mut stack[..statics.len()]
+                    } else {
+                        heap.resize(statics.len(), (0.0, 0.0));
+                        &mut heap
+                    };
+                    let (f, bracket, dc_at_f) = self.series_force(n, statics, d - offset, dc)?;
                     let mut rate_static = rate;
                     for &(child, j) in rates.iter() {
                         let v = self.rate_for_force(child, self.s[j], f)?;
@@ -152,7 +186,7 @@ impl<'a> Eval<'a> {
                         rate_static -= v;
                         self.force(child, self.s[j], v)?;
                     }
-                    self.distribute(statics, f, bracket, d - offset, rate_static)?;
+                    self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
                     f
                 }
             }
@@ -188,6 +222,7 @@ impl<'a> Eval<'a> {
                     1e-3,
                     1e-9 * f.abs().max(1e3),
                     1e-13,
+                    None,
                 );
                 if !r.converged {
                     return Err(self.fail());
@@ -199,18 +234,28 @@ impl<'a> Eval<'a> {
         }
     }
 
-    /// The common force of the static members of a series whose total deflection is `target`.
-    fn series_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<(f64, (f64, f64))> {
+    /// The common force of the static members of a series whose total deflection is `target`,
+    /// the final bracket of the solve, and whether `dc` holds the members' (deflection,
+    /// compliance) at that force (it does unless the solve ended on the other side of a jump).
+    fn series_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<(f64, (f64, f64), bool)> {
         let guess = self.h.node_force[n];
+        let memo = self.h.series[n];
         let tol_r = 1e-13 + 1e-12 * target.abs();
         let tol_x = 1e-9 * guess.abs().max(1e3);
+        // start where the committed solution moves along its compliance (on a linear stretch
+        // of every member one evaluation then solves it), or, at a jump, on the committed
+        // bracket
+        let x0 = if memo.slope > 0.0 && memo.slope.is_finite() { guess + (target - memo.target) / memo.slope } else { guess };
+        let bracket = (memo.lo < memo.hi).then_some((memo.lo, memo.hi));
         let mut err = None;
+        let mut dc_at = f64::NAN;
         let root = solve_increasing(
             |f| {
                 let (mut d, mut c) = (0.0, 0.0);
-                for &k in statics {
+                for (i, &k) in statics.iter().enumerate() {
                     match self.deflection(k, f) {
                         Ok((dk, ck)) => {
+                            dc[i] = (dk, ck);
                             d += dk;
                             c += ck;
                         }
@@ -220,12 +265,14 @@ impl<'a> Eval<'a> {
                         }
                     }
                 }
+                dc_at = f;
                 (d - target, c)
             },
-            guess,
+            x0,
             1e3_f64.max(0.01 * guess.abs()),
             tol_r,
             tol_x,
+            bracket,
         );
         if let Some(e) = err {
             return Err(e);
@@ -233,27 +280,22 @@ impl<'a> Eval<'a> {
         if !root.converged {
             return Err(self.fail());
         }
-        Ok((root.x, (root.lo, root.hi)))
+        self.out.series[n] = SeriesMemo { target, slope: root.slope, lo: root.lo, hi: root.hi };
+        Ok((root.x, (root.lo, root.hi), dc_at.to_bits() == root.x.to_bits()))
     }
 
     /// Split deflection and rate among the static members of a series at force f: each gets its
     /// inverse-law deflection; what remains at a jump goes to the member that jumps. The rate
     /// is shared in proportion to the compliances (all of it to a member on a plateau).
-    fn distribute(&mut self, statics: &[usize], f: f64, bracket: (f64, f64), target: f64, rate: f64) -> Result<()> {
-        // a small stack buffer keeps the step loop free of allocation for usual assemblies
-        let mut stack = [(0.0, 0.0); 16];
-        let mut heap = Vec::new();
-        let dc: &mut [(f64, f64)] = if statics.len() <= stack.len() {
-            &mut stack[..statics.len()]
-        } else {
-            heap.resize(statics.len(), (0.0, 0.0));
-            &mut heap
-        };
-        let mut sum = 0.0;
-        for (i, &k) in statics.iter().enumerate() {
-            dc[i] = self.deflection(k, f)?;
-            sum += dc[i].0;
+    /// `dc`: the members' (deflection, compliance), already at f when `dc_at_f`.
+    #[allow(clippy::too_many_arguments)]
+    fn distribute(&mut self, statics: &[usize], f: f64, bracket: (f64, f64), target: f64, rate: f64, dc: &mut [(f64, f64)], dc_at_f: bool) -> Result<()> {
+        if !dc_at_f {
+            for (i, &k) in statics.iter().enumerate() {
+                dc[i] = self.deflection(k, f)?;
+            }
         }
+        let sum: f64 = dc.iter().map(|x| x.0).sum();
         let rem = target - sum;
         if rem.abs() > 1e-12 + 1e-12 * target.abs() {
             let j = self.jump_member(statics, f, bracket)?;
@@ -309,6 +351,7 @@ impl<'a> Eval<'a> {
             0.1,
             1e-9 * f.abs().max(1e3),
             1e-14,
+            None,
         );
         if !r.converged {
             return Err(self.fail());
