@@ -2,6 +2,34 @@
 //! and the 2-D force map of the hydraulic buffer.
 use crate::error::{Result, SimError};
 
+/// `xs.partition_point(pred)` for a predicate that holds on a leading run of `xs` (`k <= x` or
+/// `k < x` on sorted knots), found by walking from where the knot for `x` would sit on an even
+/// grid of step `1 / inv_step`. On the usual evenly spaced tables that is the answer or next
+/// to it; the walk keeps it exact on any grid.
+#[inline]
+fn walk_partition(xs: &[f64], inv_step: f64, x: f64, pred: impl Fn(f64) -> bool) -> usize {
+    let n = xs.len();
+    // `as` saturates and maps NaN to 0
+    let mut g = ((x - xs[0]) * inv_step + 1.0).clamp(0.0, n as f64) as usize;
+    while g < n && pred(xs[g]) {
+        g += 1;
+    }
+    while g > 0 && !pred(xs[g - 1]) {
+        g -= 1;
+    }
+    g
+}
+
+/// 1 / (mean step) of a grid, 0 when it does not rise (the walk then starts at the front).
+fn inv_mean_step(v: &[f64]) -> f64 {
+    let span = v[v.len() - 1] - v[0];
+    if span > 0.0 {
+        (v.len() - 1) as f64 / span
+    } else {
+        0.0
+    }
+}
+
 /// y(x), piecewise linear between knots, linear extrapolation with the end slopes.
 /// Knots are strictly increasing in x. `cum` holds the exact integral of y from x[0] to each knot,
 /// so integrals and stored-energy figures are exact for the interpolated curve.
@@ -10,6 +38,9 @@ pub struct Table {
     x: Vec<f64>,
     y: Vec<f64>,
     cum: Vec<f64>,
+    /// search hints: 1 / mean knot step in x and in y
+    inv_dx: f64,
+    inv_dy: f64,
 }
 
 impl Table {
@@ -37,7 +68,8 @@ impl Table {
         for i in 1..x.len() {
             cum[i] = cum[i - 1] + 0.5 * (y[i] + y[i - 1]) * (x[i] - x[i - 1]);
         }
-        Ok(Table { x, y, cum })
+        let (inv_dx, inv_dy) = (inv_mean_step(&x), inv_mean_step(&y));
+        Ok(Table { x, y, cum, inv_dx, inv_dy })
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -63,8 +95,8 @@ impl Table {
         if x >= self.x[n - 2] {
             return n - 2;
         }
-        // partition_point: first knot > x
-        self.x.partition_point(|&k| k <= x) - 1
+        // first knot > x
+        walk_partition(&self.x, self.inv_dx, x, |k| k <= x) - 1
     }
 
     #[inline]
@@ -145,7 +177,7 @@ impl Table {
             let s = (self.y[n - 1] - self.y[n - 2]) / (self.x[n - 1] - self.x[n - 2]);
             return if s > 0.0 { self.x[n - 1] + (target - self.y[n - 1]) / s } else { f64::INFINITY };
         }
-        let j = self.y.partition_point(|&v| v < target); // first y >= target, j >= 1
+        let j = walk_partition(&self.y, self.inv_dy, target, |v| v < target); // first y >= target, j >= 1
         let (x0, x1, y0, y1) = (self.x[j - 1], self.x[j], self.y[j - 1], self.y[j]);
         if y1 == y0 {
             x1
@@ -165,6 +197,9 @@ pub struct ForceMap {
     /// forces[j][i] at velocities[j], strokes[i]
     pub forces: Vec<Vec<f64>>,
     pub extrapolation: VelocityExtrapolation,
+    /// search hints: 1 / mean step of the stroke and of the velocity grid
+    inv_ds: f64,
+    inv_dv: f64,
 }
 
 /// How the map is extended beyond the highest tabulated velocity v_n.
@@ -220,14 +255,15 @@ impl ForceMap {
                 }
             }
         }
-        Ok(ForceMap { strokes, velocities, forces, extrapolation })
+        let (inv_ds, inv_dv) = (inv_mean_step(&strokes), inv_mean_step(&velocities));
+        Ok(ForceMap { strokes, velocities, forces, extrapolation, inv_ds, inv_dv })
     }
 
     #[inline]
     fn stroke_weights(&self, s: f64) -> (usize, f64) {
         let n = self.strokes.len();
         let s = s.clamp(self.strokes[0], self.strokes[n - 1]);
-        let i = (self.strokes.partition_point(|&k| k <= s)).clamp(1, n - 1) - 1;
+        let i = walk_partition(&self.strokes, self.inv_ds, s, |k| k <= s).clamp(1, n - 1) - 1;
         let t = (s - self.strokes[i]) / (self.strokes[i + 1] - self.strokes[i]);
         (i, t)
     }
@@ -250,7 +286,7 @@ impl ForceMap {
         let m = self.velocities.len();
         let v = v.max(0.0);
         if v <= self.velocities[m - 1] {
-            let j = (self.velocities.partition_point(|&k| k <= v)).clamp(1, m - 1) - 1;
+            let j = walk_partition(&self.velocities, self.inv_dv, v, |k| k <= v).clamp(1, m - 1) - 1;
             let u = (v - self.velocities[j]) / (self.velocities[j + 1] - self.velocities[j]);
             let a = self.column(j, i, t);
             let b = self.column(j + 1, i, t);
@@ -323,8 +359,8 @@ impl ForceMap {
 
     /// Indices of the stroke and velocity cells holding (s, v): the kinks of the bilinear map.
     pub fn cell(&self, s: f64, v: f64) -> (usize, usize) {
-        let i = self.strokes.partition_point(|&k| k <= s);
-        let j = self.velocities.partition_point(|&k| k <= v);
+        let i = walk_partition(&self.strokes, self.inv_ds, s, |k| k <= s);
+        let j = walk_partition(&self.velocities, self.inv_dv, v, |k| k <= v);
         (i, j)
     }
 
@@ -404,5 +440,21 @@ mod tests {
             assert!((m.velocity_for_force(0.03, f) - v).abs() < 1e-12, "v = {v}");
         }
         assert!((m.static_energy(0.1) - 1.5).abs() < 1e-14);
+    }
+
+    #[test]
+    fn walk_partition_is_partition_point() {
+        let grids: [&[f64]; 4] = [&[0.0, 1.0, 2.0, 3.0, 4.0], &[0.0, 0.04, 0.06, 0.14, 0.34], &[0.0, 1.0, 1.0, 1.0, 5.0], &[2.0, 2.0]];
+        for g in grids {
+            let inv = inv_mean_step(g);
+            for k in -20..=140 {
+                let x = k as f64 * 0.05 - 0.5;
+                assert_eq!(walk_partition(g, inv, x, |v| v <= x), g.partition_point(|&v| v <= x), "{g:?} <= {x}");
+                assert_eq!(walk_partition(g, inv, x, |v| v < x), g.partition_point(|&v| v < x), "{g:?} < {x}");
+            }
+            for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300] {
+                assert_eq!(walk_partition(g, inv, x, |v| v <= x), g.partition_point(|&v| v <= x), "{g:?} <= {x}");
+            }
+        }
     }
 }
