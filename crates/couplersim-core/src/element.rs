@@ -706,7 +706,12 @@ impl Element {
     pub fn regime(&self, s: &LeafState) -> Regime {
         let plastic = s.branch == branch::PLASTIC;
         let (dir, seg) = match self {
-            Element::Rubber(r) => (sgn(s.rate), r.load.seg(s.d.clamp(0.0, r.stroke)) as u32),
+            // the curves' knots are kinks only while the force follows a curve (not on the
+            // neutral line, in tension or against the solid block)
+            Element::Rubber(r) => {
+                let on_curve = s.branch == branch::LOADING || s.branch == branch::UNLOADING;
+                (sgn(s.rate), if on_curve { r.load.seg(s.d.clamp(0.0, r.stroke)) as u32 } else { 0 })
+            }
             Element::Tube { plateau, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { plateau.seg(s.p) as u32 } else { 0 }),
             Element::Body { curve, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { curve.seg(s.d) as u32 } else { 0 }),
             Element::Crush { .. } => (if plastic { sgn(s.rate) } else { 0 }, 0),
