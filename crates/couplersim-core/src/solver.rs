@@ -10,7 +10,7 @@ use crate::element::flag;
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{Event, Recorder, SimResult, SolverStats};
-use crate::system::{rhs, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
+use crate::system::{rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -451,6 +451,8 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         let t_new = t + hs;
         rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, &mut st.stage)?;
         // ---- commit
+        // the interfaces whose elements or cars switch (the only ones that can settle anew)
+        let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, true));
         let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut events) || located;
         t = t_new;
         y.copy_from_slice(&st.y_new);
@@ -459,10 +461,13 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             // tracks the settled one
             rec.track_peaks(&lay, &st.end);
             // a new regime can move the equilibrium of a massless chain at the same state (a
-            // tube that has just triggered drops to its plateau): settle it at this instant
+            // tube that has just triggered drops to its plateau): settle it at this instant.
+            // Only the switched interfaces are evaluated again; the others keep the
+            // end-of-step evaluation at this state (a commit changes nothing else).
+            let only = switched.as_ref().map(|w| w.ifaces.as_slice());
+            f0.copy_from_slice(&st.f_new);
             for _ in 0..4 {
-                rhs(m, &lay, &hist, t, &y, &mut f0, &mut st.end)?;
-                st.rhs_evals += 1;
+                rhs_part(m, &lay, &hist, t, &y, &mut f0, &mut st.end, true, only)?;
                 let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end, o.locate_kinks) || forces_moved(&hist, &st.end);
                 if !moved {
                     break;

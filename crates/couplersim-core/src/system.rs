@@ -457,6 +457,13 @@ pub fn rhs(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f6
 /// [`rhs`] for the integrator's stages: `with_work = false` skips the elements' work.
 #[allow(clippy::too_many_arguments)]
 pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, with_work: bool) -> Result<()> {
+    rhs_part(m, lay, h, t, y, dy, out, with_work, None)
+}
+
+/// [`rhs_with`], evaluating only the interfaces in `only` (all when None): the others keep what
+/// `out` and `dy` hold, which must be an evaluation at the same y. The cars are always done.
+#[allow(clippy::too_many_arguments)]
+pub fn rhs_part(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, with_work: bool, only: Option<&[usize]>) -> Result<()> {
     let n = lay.n_cars;
     for x in out.car_accel.iter_mut() {
         *x = 0.0;
@@ -469,7 +476,8 @@ pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mu
     let (dw, rest) = tail.split_at_mut(lay.w_iface - lay.w_rate);
     let (dwi, dwf) = rest.split_at_mut(lay.w_fric - lay.w_iface);
     let s = &y[lay.s..lay.w_rate];
-    for (i, iface) in m.interfaces.iter().enumerate() {
+    let mut eval_iface = |i: usize| -> Result<()> {
+        let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let d = ur - uf;
@@ -479,7 +487,15 @@ pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mu
         out.iface_force[i] = f;
         out.iface_defl[i] = d;
         dwi[i] = f * rate;
+        Ok(())
+    };
+    match only {
+        Some(list) => list.iter().try_for_each(|&i| eval_iface(i))?,
+        None => (0..m.interfaces.len()).try_for_each(&mut eval_iface)?,
+    }
+    for (i, iface) in m.interfaces.iter().enumerate() {
         // compression pushes the rear car back and the front car forward
+        let f = out.iface_force[i];
         if let Some(c) = iface.rear {
             out.car_accel[c] -= f;
         }
