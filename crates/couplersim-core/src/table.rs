@@ -38,6 +38,8 @@ pub struct Table {
     x: Vec<f64>,
     y: Vec<f64>,
     cum: Vec<f64>,
+    /// slope of each segment (no division per evaluation)
+    k: Vec<f64>,
     /// search hints: 1 / mean knot step in x and in y
     inv_dx: f64,
     inv_dy: f64,
@@ -68,8 +70,9 @@ impl Table {
         for i in 1..x.len() {
             cum[i] = cum[i - 1] + 0.5 * (y[i] + y[i - 1]) * (x[i] - x[i - 1]);
         }
+        let k = x.windows(2).zip(y.windows(2)).map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0])).collect();
         let (inv_dx, inv_dy) = (inv_mean_step(&x), inv_mean_step(&y));
-        Ok(Table { x, y, cum, inv_dx, inv_dy })
+        Ok(Table { x, y, cum, k, inv_dx, inv_dy })
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -102,14 +105,12 @@ impl Table {
     #[inline]
     pub fn eval(&self, x: f64) -> f64 {
         let i = self.seg(x);
-        let t = (x - self.x[i]) / (self.x[i + 1] - self.x[i]);
-        self.y[i] + t * (self.y[i + 1] - self.y[i])
+        self.y[i] + (x - self.x[i]) * self.k[i]
     }
 
     #[inline]
     pub fn slope(&self, x: f64) -> f64 {
-        let i = self.seg(x);
-        (self.y[i + 1] - self.y[i]) / (self.x[i + 1] - self.x[i])
+        self.k[self.seg(x)]
     }
 
     /// Exact integral of the interpolant from x[0] to x.
