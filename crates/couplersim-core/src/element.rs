@@ -480,6 +480,13 @@ impl Element {
     /// need only forces and regimes; the work of the rubber's path is the costly part).
     pub fn trial_with(&self, c: &LeafState, d: f64, rate: f64, with_work: bool) -> LeafState {
         let mut s = *c;
+        self.trial_into(c, d, rate, with_work, &mut s);
+        s
+    }
+
+    /// [`Element::trial_with`] written into `s` (the evaluation's own slot, without a copy).
+    pub fn trial_into(&self, c: &LeafState, d: f64, rate: f64, with_work: bool, s: &mut LeafState) {
+        *s = *c;
         s.d = d;
         s.rate = rate;
         s.max_d = c.max_d.max(d);
@@ -511,7 +518,7 @@ impl Element {
                 let el = |f: f64| 0.5 * f * f / k;
                 s.work = c.work + el(s.f) - el(c.f) + force * (s.p - c.p);
             }
-            Element::Rubber(r) => r.trial(c, &mut s, with_work),
+            Element::Rubber(r) => r.trial(c, s, with_work),
             Element::Tube { k, trigger, plateau, stroke } => {
                 let triggered = c.flags & flag::TRIGGERED != 0;
                 let ftr = k * (d - c.p);
@@ -599,7 +606,6 @@ impl Element {
                 unreachable!("rate elements are evaluated with rate_force")
             }
         }
-        s
     }
 
     /// Generalised inverse of the trial law: the deflection at which the element carries force

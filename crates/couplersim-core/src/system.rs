@@ -151,8 +151,8 @@ impl<'a> Eval<'a> {
                     self.dw[q] = f * rate;
                     f
                 } else {
-                    let st = leaf.element.trial_with(&self.h.leaves[l], d, rate, self.with_work);
-                    self.out.leaves[l] = st;
+                    let st = &mut self.out.leaves[l];
+                    leaf.element.trial_into(&self.h.leaves[l], d, rate, self.with_work, st);
                     st.f
                 }
             }
