@@ -722,12 +722,17 @@ impl Element {
             Element::Body { curve, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { curve.seg(s.d) as u32 } else { 0 }),
             Element::Crush { .. } => (if plastic { sgn(s.rate) } else { 0 }, 0),
             Element::Hydraulic { map, .. } => {
-                let (i, j) = map.cell(s.d, s.rate.max(0.0));
+                // the map holds its end values beyond the stroke range: no knot out there
+                let (i, j) = map.cell(s.d.clamp(0.0, map.max_stroke()), s.rate.max(0.0));
                 (0, (i as u32) << 16 | j as u32)
             }
             _ => (0, 0),
         };
-        Regime { branch: s.branch, dir, flags: s.flags, segment: seg }
+        // a hydraulic buffer that creeps (below REVERSAL_DEADBAND) counts as at rest: its law
+        // keeps no history, and near the breakaway force integration noise would otherwise make
+        // every step an event
+        let creeps = matches!(self, Element::Hydraulic { .. }) && (s.branch == branch::STROKING || s.branch == branch::RETURNING) && s.rate.abs() <= REVERSAL_DEADBAND;
+        Regime { branch: if creeps { branch::AT_REST } else { s.branch }, dir, flags: s.flags, segment: seg }
     }
 
     /// Do two states differ in regime? With `kinks = false` a change of table segment alone
@@ -740,6 +745,94 @@ impl Element {
         // otherwise make every step an event
         let dir_changed = ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
         ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || (kinks && ra.segment != rb.segment)
+    }
+
+    /// Where between two trial states `a` (in the committed regime of `c`) and `b` (in another)
+    /// the regime probably switches, as a fraction of the way from a to b when deflection,
+    /// force and rate move linearly: the first crossing of a threshold of the regime that `a`
+    /// is in (a turn of the motion, a knot of the curve it follows with `kinks`, a yield
+    /// point). Only a guess for the event location, which checks the regime itself; None when
+    /// the element knows none.
+    pub fn switch_fraction(&self, c: &LeafState, a: &LeafState, b: &LeafState, kinks: bool) -> Option<f64> {
+        let mut first = f64::INFINITY;
+        // strictly inside: a threshold at an end (a state right on it) tells nothing
+        let mut cross = |x0: f64, x1: f64, at: f64| {
+            if (x0 < at && at < x1) || (x0 > at && at > x1) {
+                first = first.min((at - x0) / (x1 - x0));
+            }
+        };
+        let knots = |x0: f64, x1: f64, xs: &[f64], cross: &mut dyn FnMut(f64, f64, f64)| {
+            if kinks {
+                xs.iter().for_each(|&x| cross(x0, x1, x));
+            }
+        };
+        // a turn of the motion counts once the speed is beyond the dead band the other way
+        // (never when the committed speed is within it: see regime_differs)
+        let turn = if c.rate.abs() > REVERSAL_DEADBAND { Some(-c.rate.signum() * REVERSAL_DEADBAND) } else { None };
+        let plastic = a.branch == branch::PLASTIC;
+        match self {
+            Element::Rubber(r) => {
+                if let Some(at) = turn {
+                    cross(a.rate, b.rate, at);
+                }
+                cross(a.d, b.d, 0.0);
+                cross(a.d, b.d, r.stroke);
+                if a.branch == branch::LOADING || a.branch == branch::UNLOADING {
+                    // a curve is left when the motion turns back past the committed point
+                    cross(a.d, b.d, c.d.clamp(0.0, r.stroke));
+                    knots(a.d, b.d, r.load.xs(), &mut cross);
+                } else if a.branch == branch::NEUTRAL {
+                    // the neutral line meets the curve of its direction
+                    cross(a.d, b.d, a.hs);
+                    cross(a.d, b.d, b.hs);
+                }
+            }
+            Element::Tube { k, trigger, plateau, .. } => {
+                if plastic {
+                    if let Some(at) = turn {
+                        cross(a.rate, b.rate, at);
+                    }
+                    knots(a.p, b.p, plateau.xs(), &mut cross);
+                } else {
+                    let yield_c = if c.flags & flag::TRIGGERED != 0 { plateau.eval(c.p) } else { *trigger };
+                    cross(a.d, b.d, c.p + yield_c / k);
+                }
+            }
+            Element::Body { curve, .. } => {
+                if plastic {
+                    if let Some(at) = turn {
+                        cross(a.rate, b.rate, at);
+                    }
+                    knots(a.d, b.d, curve.xs(), &mut cross);
+                } else {
+                    cross(a.d, b.d, c.max_d.max(0.0));
+                }
+            }
+            Element::Crush { force, .. } => {
+                if plastic {
+                    if let Some(at) = turn {
+                        cross(a.rate, b.rate, at);
+                    }
+                } else {
+                    cross(a.f, b.f, *force);
+                }
+            }
+            Element::Hydraulic { map, .. } => {
+                for at in [0.0, REVERSAL_DEADBAND, -REVERSAL_DEADBAND] {
+                    cross(a.rate, b.rate, at);
+                }
+                knots(a.d, b.d, &map.strokes, &mut cross);
+                knots(a.rate.max(0.0), b.rate.max(0.0), &map.velocities, &mut cross);
+            }
+            Element::Gap { gap, .. } => cross(a.d, b.d, *gap),
+            Element::Bolt { k, fs, travel, .. } => match (c.flags & flag::BROKEN != 0, travel) {
+                (false, _) => cross(a.d, b.d, fs / k),
+                (true, Some(t)) => cross(a.d, b.d, c.p + t),
+                (true, None) => {}
+            },
+            Element::LinearSpring { .. } | Element::LinearDamper { .. } | Element::QuadraticDamper { .. } => {}
+        }
+        first.is_finite().then_some(first)
     }
 
     // ------------------------------------------------------------------ rate elements

@@ -4,9 +4,9 @@
 //! Contract with the elements: every stage evaluation reads the committed history; only an
 //! accepted step commits the trial states computed at its end. When the discrete regime of any
 //! element or car (branch, reversal, trigger, fracture, stick/slip) differs at the end of a step,
-//! the step is bisected until it ends just past the switch, so the next step starts on the new
-//! branch.
-use crate::element::flag;
+//! the switch is located on the step's interpolant and the step is taken again to end just past
+//! it, so the next step starts on the new branch.
+use crate::element::{flag, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{Event, Recorder, SimResult, SolverStats};
@@ -219,6 +219,103 @@ fn regime_changed(m: &Model, hist: &History, end: &Scratch, kinks: bool) -> bool
     end.modes != hist.modes
 }
 
+/// The states of the watched elements and the speeds of the watched cars at one end of the
+/// bracket of a switch, at `at` (s from the step start).
+struct BracketEnd {
+    at: f64,
+    leaves: Vec<LeafState>,
+    v: Vec<f64>,
+}
+
+impl BracketEnd {
+    fn of(at: f64, w: &Watch, lay: &Layout, leaves: &[LeafState], y: &[f64]) -> BracketEnd {
+        BracketEnd { at, leaves: w.leaves.iter().map(|&l| leaves[l]).collect(), v: w.cars.iter().map(|c| y[lay.v + c.0]).collect() }
+    }
+}
+
+/// Where the first switch probably lies in (lo, hi) (s from the step start): the earliest of
+/// the switched elements' own guesses ([`crate::element::Element::switch_fraction`]) and of the
+/// sliding cars' zero crossings of speed. None when one of them cannot tell.
+fn predict_switch(m: &Model, hist: &History, w: &Watch, lo: &BracketEnd, hi: &BracketEnd) -> Option<f64> {
+    let mut first = f64::INFINITY;
+    for (k, &l) in w.leaves.iter().enumerate() {
+        let el = &m.leaves[l].element;
+        if el.regime_differs(&hi.leaves[k], &hist.leaves[l], w.kinks) {
+            first = first.min(el.switch_fraction(&hist.leaves[l], &lo.leaves[k], &hi.leaves[k], w.kinks)?);
+        }
+    }
+    for (k, &(j, _)) in w.cars.iter().enumerate() {
+        let (a, b) = (lo.v[k], hi.v[k]);
+        match hist.modes[j] {
+            Mode::Slip(_) if a * b < 0.0 => first = first.min(a / (a - b)),
+            Mode::Slip(_) => {}
+            // when the static limit gives way is not known from the speeds
+            _ => return None,
+        }
+    }
+    first.is_finite().then_some(lo.at + first * (hi.at - lo.at))
+}
+
+/// Width of the final bracket around two predictions that agree, as a fraction of the
+/// location width: a tight bracket costs no more probes and puts the step's end at a steady
+/// distance past the switch (RK4 results then converge smoothly with the step).
+const CLOSE: f64 = 0.25;
+
+/// Rounds of predicted probes within which the bracket of a switch must halve, else it is bisected.
+const ROUNDS_TO_HALVE: usize = 4;
+
+/// Locate the first regime switch of a step of size hs from (t, y, f0) that ended in another
+/// regime (its end in `st`), on the step's cubic Hermite interpolant, to within `width`.
+/// Returns the end of the final bracket: the switch has happened there, not `width` before.
+/// Each probe evaluates only the watched interfaces. A probe goes to the predicted switch;
+/// once two predictions in a row agree to within `width`, two probes just past and just before
+/// it close the bracket (to [`CLOSE`] · `width`). A bracket that [`ROUNDS_TO_HALVE`] rounds have not halved is
+/// bisected.
+#[allow(clippy::too_many_arguments)]
+fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<f64> {
+    let mut lo = BracketEnd::of(0.0, w, lay, &hist.leaves, y);
+    let mut hi = BracketEnd::of(hs, w, lay, &st.end.leaves, &st.y_new);
+    // bracket widths before the last rounds
+    let mut widths = [f64::INFINITY; ROUNDS_TO_HALVE];
+    let mut last_guess = f64::NAN;
+    while hi.at - lo.at > width {
+        let before = hi.at - lo.at;
+        // predictions that creep up on the switch: bisect once
+        let bisect = before > 0.5 * widths[0];
+        widths.rotate_left(1);
+        widths[ROUNDS_TO_HALVE - 1] = before;
+        let guess = if bisect { None } else { predict_switch(m, hist, w, &lo, &hi) };
+        let probes = match guess {
+            // two guesses in a row that agree to the width: close the bracket around them
+            Some(p) if (p - last_guess).abs() < width => [Some(p + 0.5 * CLOSE * width), Some(p - 0.5 * CLOSE * width)],
+            Some(p) => [Some(p), None],
+            // a switch right at the start (a contact that closes, a buffer that leaves its
+            // curve on the turn it has just made) is common and not guessed: look there first
+            None if lo.at == 0.0 && !bisect => [Some(0.5 * width), None],
+            None => [Some(0.5 * (lo.at + hi.at)), None],
+        };
+        last_guess = guess.unwrap_or(f64::NAN);
+        for x in probes.into_iter().flatten() {
+            if hi.at - lo.at <= width {
+                break;
+            }
+            // kept inside the bracket
+            let x = x.clamp(lo.at + 0.01 * width, hi.at - 0.01 * width);
+            hermite(x / hs, hs, y, f0, &st.y_new, &st.f_new, &mut st.ytmp);
+            let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, w)?;
+            let end = BracketEnd::of(x, w, lay, &st.stage.leaves, &st.ytmp);
+            if changed {
+                hi = end;
+            } else {
+                lo = end;
+                // the switch lies beyond this probe: one before it would tell nothing
+                break;
+            }
+        }
+    }
+    Ok(hi.at)
+}
+
 /// Make the end-of-step trial the committed history: give the member of a massless chain that
 /// jumped what the chain released, log events, and settle the friction regimes (which may set
 /// a speed to zero). Returns whether the derivative at the new state must be re-evaluated.
@@ -419,21 +516,11 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         }
         let mut located = false;
         if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.locate_kinks) {
-            // bisect for the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
+            // locate the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
             // step's cubic Hermite interpolant, then take one real step to there.
-            // Only the interfaces whose elements or cars switched are evaluated meanwhile.
             let width = o.event_tol.max(1e-4 * hs);
             let watch = Watch::of(m, &hist, &st.end, o.locate_kinks);
-            let (mut lo, mut hi) = (0.0, hs);
-            while hi - lo > width {
-                let mid = 0.5 * (lo + hi);
-                hermite(mid / hs, hs, &y, &f0, &st.y_new, &st.f_new, &mut st.ytmp);
-                if watch_changed(m, &lay, &hist, t + mid, &st.ytmp, &mut st.err, &mut st.stage, &watch)? {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
+            let mut hi = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
             // the real step lands a little past the interpolant's switch; should the switch not
             // show yet, the step is accepted as it is and the next one finds it at once
             hi = (hi + width).min(hs);
