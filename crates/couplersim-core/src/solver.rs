@@ -520,13 +520,16 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             // step's cubic Hermite interpolant, then take one real step to there.
             let width = o.event_tol.max(1e-4 * hs);
             let watch = Watch::of(m, &hist, &st.end, o.locate_kinks);
-            let mut hi = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
+            let hi = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
             // the real step lands a little past the interpolant's switch; should the switch not
-            // show yet, the step is accepted as it is and the next one finds it at once
-            hi = (hi + width).min(hs);
-            st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hi)?;
-            stats.event_steps += 1;
-            hs = hi;
+            // show yet, the step is accepted as it is and the next one finds it at once. A step
+            // that already ends there needs no second try.
+            let end = (hi + width).min(hs);
+            if end < hs {
+                st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, end)?;
+                stats.event_steps += 1;
+            }
+            hs = end;
             located = true;
             stats.events_located += 1;
         }
