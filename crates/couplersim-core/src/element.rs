@@ -1084,9 +1084,15 @@ impl Rubber {
             return;
         }
         // ∫ F dδ: the rubber along its own path, its end force over the deflection outside
-        // [0, stroke] (it stays constant there), and the solid block and the tension spring
-        s.work = c.work + self.path_integral(&path, hc, h) + fh * self.outside(d) - fc * self.outside(c.d) + self.spring_energy(d)
-            - self.spring_energy(c.d);
+        // [0, stroke] (it stays constant there), and the solid block and the tension spring.
+        // Along the committed path a step that stays on one branch (the branches follow each
+        // other in one order along a path) and, on a curve, inside one segment, moves along a
+        // line: the trapezoid is exact there.
+        let one_line = dir == c.dir
+            && s.branch == c.branch
+            && (c.branch == branch::NEUTRAL || ((c.branch == branch::LOADING || c.branch == branch::UNLOADING) && self.load.seg(hc) == self.load.seg(h)));
+        let w_path = if one_line { 0.5 * (fc + fh) * (h - hc) } else { self.path_integral(&path, hc, h) };
+        s.work = c.work + w_path + fh * self.outside(d) - fc * self.outside(c.d) + self.spring_energy(d) - self.spring_energy(c.d);
     }
 
     /// Exact ∫ F dh along the branch `p` between a and b (either order).
