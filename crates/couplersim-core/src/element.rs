@@ -1184,7 +1184,14 @@ impl Rubber {
         let h = s.d.clamp(0.0, self.stroke);
         let fh = s.f - self.k_solid * self.beyond(s.d) - self.k_t * s.d.min(0.0);
         let down = self.path(-1, h, fh);
-        self.path_integral(&down, 0.0, h).max(0.0) + fh * self.outside(s.d) + self.spring_energy(s.d)
+        // at or under the loading curve (every state the law reaches) the way down is the
+        // neutral line to the unloading curve, then that curve: closed form
+        let along = if fh <= self.load.eval(h) && down.hs.is_finite() {
+            self.unload.integral(0.0, down.hs) + 0.5 * (fh + self.unload.eval(down.hs)) * (h - down.hs)
+        } else {
+            self.path_integral(&down, 0.0, h)
+        };
+        along.max(0.0) + fh * self.outside(s.d) + self.spring_energy(s.d)
     }
 }
 

@@ -563,6 +563,30 @@ fn rubber_dissipation_never_decreases_and_force_stays_between_the_curves() {
     }
 }
 
+#[test]
+fn rubber_work_and_stored_energy_shortcuts_equal_the_path_integral() {
+    // The trapezoid of a step along one line of the committed path and the closed form of the
+    // way down give what the general path integral gives, on a random history.
+    for &k_eq in &[2e7, 5e7, 1e12] {
+        let e = rubber(k_eq);
+        let Element::Rubber(r) = &e else { unreachable!() };
+        let mut rng = Lcg(777);
+        let mut s = v0();
+        for _ in 0..3000 {
+            let d = (s.d + rng.range(-0.004, 0.0045)).clamp(0.0, 0.08);
+            let t = e.trial(&s, d, d - s.d);
+            let (hc, _) = r.hys_committed(&s);
+            let path = r.path_from(&s, t.dir, t.a_d, t.a_f);
+            let general = s.work + r.path_integral(&path, hc, d.clamp(0.0, r.stroke));
+            assert_close!(t.work, general, 1e-12, 1e-6);
+            let h = t.d.clamp(0.0, r.stroke);
+            let down = r.path(-1, h, t.f);
+            assert_close!(e.stored_energy(&t), r.path_integral(&down, 0.0, h).max(0.0), 1e-12, 1e-6);
+            s = t;
+        }
+    }
+}
+
 // ------------------------------------------------------------------------------ hydraulic buffer
 
 #[test]
