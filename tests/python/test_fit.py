@@ -45,10 +45,17 @@ def body() -> F.Fit:
 
 def test_committed_records_match_the_generator(tmp_path: Path) -> None:
     # the records in library/rig_records are what scripts/make_rig_records.py writes
+    # (the same header, and the same samples to the printed precision: a change of the engine
+    # in the last bits may move a rounding)
     paths = synth.make_paper_records(tmp_path)
     assert len(paths) == len(synth.PAPER_TESTS)
     for p in paths:
-        assert p.read_text() == (RECORDS / p.parent.name / p.name).read_text(), p.name
+        new, old = p.read_text().splitlines(), (RECORDS / p.parent.name / p.name).read_text().splitlines()
+        h = next(i for i, line in enumerate(new) if not line.startswith("#"))
+        assert new[: h + 1] == old[: h + 1], p.name
+        a = np.array([[float(x) for x in line.split(",")] for line in new[h + 1 :]])
+        b = np.array([[float(x) for x in line.split(",")] for line in old[h + 1 :]])
+        assert a.shape == b.shape and np.allclose(a, b, rtol=1e-4, atol=0.011), p.name
 
 
 def test_impact_is_found_whatever_the_noise(tmp_path: Path) -> None:
