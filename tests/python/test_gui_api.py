@@ -8,6 +8,7 @@ import hashlib
 import json
 import re
 import time
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -481,7 +482,7 @@ def test_coupler_per_interface(client: TestClient) -> None:
     doc["trains"][0]["intermediate_coupler_at"] = {"1": "end_coupler"}
     r = client.post("/api/scenario/validate", json={"doc": doc})
     assert r.status_code == 200, r.text
-    assert 'intermediate_coupler_at = { 1 = "end_coupler" }' in r.json()["toml"]
+    assert tomllib.loads(r.json()["toml"])["trains"][0]["intermediate_coupler_at"] == {"1": "end_coupler"}
     doc["trains"][0]["intermediate_coupler_at"] = {"1": "end_couplr"}
     err = detail(client.post("/api/scenario/validate", json={"doc": doc}))["error"]
     assert err["field"] == "trains[0].intermediate_coupler_at.1" and err["matches"][0] == "end_coupler"

@@ -263,7 +263,7 @@ def test_compare_two_runs(page: object, server: str) -> None:
     pg.click("#open-example")  # type: ignore[attr-defined]
     pg.wait_for_selector("#scenario-status.ok", timeout=20000)  # type: ignore[attr-defined]
     pg.select_option("select[data-key='trains[0].intermediate_coupler_at.1']", "end_coupler")  # type: ignore[attr-defined]
-    pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('intermediate_coupler_at = { 1 = \"end_coupler\" }')", timeout=10000)  # type: ignore[attr-defined]
+    pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('[trains.intermediate_coupler_at]\\n1 = \"end_coupler\"')", timeout=10000)  # type: ignore[attr-defined]
     pg.wait_for_selector("#scenario-status.ok", timeout=10000)  # type: ignore[attr-defined]
 
 

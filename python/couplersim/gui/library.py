@@ -22,7 +22,8 @@ import numpy as np
 from ..plots import characteristic
 from ..scenario import Library, ScenarioError, reference_library_path
 from ..scenario._library import CSV_TABLES, ELEMENT_ITEM_KINDS
-from .scenarios import BadRequest, _emit, error_detail
+from ..scenario._toml import dumps_toml
+from .scenarios import BadRequest, error_detail
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$")
 META_KEYS = ("kind", "description", "provenance", "category")
@@ -108,9 +109,7 @@ def _csv_text(columns: list[str], rows: list[list[Any]]) -> str:
 
 
 def _toml_text(doc: dict[str, Any]) -> str:
-    out: list[str] = []
-    _emit(out, (), {k: v for k, v in doc.items() if v is not None}, False)
-    return "\n".join(out).lstrip("\n") + "\n"
+    return dumps_toml(doc)
 
 
 # --------------------------------------------------------------------------- curves for plots

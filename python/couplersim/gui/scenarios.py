@@ -5,21 +5,19 @@ reader the command line uses, so what the GUI accepts, ``couplersim run`` accept
 from __future__ import annotations
 
 import json
-import math
-import re
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from ..scenario import Library, ScenarioError, loads, reference_library_path
 from ..scenario._errors import format_value
+from ..scenario._toml import dumps_toml
 
 #: the shipped example folders (relative to the repository), shown under "open an example"
 EXAMPLE_FOLDERS = ("scenarios/paper", "scenarios/examples", "scenarios/rig")
 
 #: the order keys are written in (the rest follow)
 _TOP_ORDER = ("schema_version", "name", "title", "description", "library", "gravity_mps2", "collision", "trains", "solver")
-_BARE = re.compile(r"^[A-Za-z0-9_-]+$")
 
 
 class BadRequest(Exception):
@@ -62,59 +60,6 @@ def example_path(example_id: str) -> Path:
 # --------------------------------------------------------------------------- TOML text
 
 
-def _key(k: str) -> str:
-    return k if _BARE.match(k) else json.dumps(k, ensure_ascii=False)
-
-
-def _scalar(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v) or math.isinf(v):
-            return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
-        return repr(v)
-    if isinstance(v, str):
-        if "\n" in v:
-            return '"""\n' + v.replace("\\", "\\\\").replace('"""', '\\"""') + ('' if v.endswith("\n") else "\n") + '"""'
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(str(k))} = {_scalar(x)}" for k, x in v.items() if x is not None) + " }"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_scalar(x) for x in v) + "]"
-    raise BadRequest(400, f"cannot write {type(v).__name__} {v!r} as a TOML value")
-
-
-def _is_table(v: Any) -> bool:
-    return isinstance(v, dict)
-
-
-def _is_table_array(v: Any) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def _emit(out: list[str], path: tuple[str, ...], table: dict[str, Any], array: bool) -> None:
-    # inline values first (an inline table for small dicts inside trains, e.g. intermediate_coupler_at)
-    inline_dicts = {"intermediate_coupler_at"}
-    plain = [(k, v) for k, v in table.items() if v is not None and (k in inline_dicts or not (_is_table(v) or (_is_table_array(v) and k != "cars")))]
-    subs = [(k, v) for k, v in table.items() if v is not None and k not in inline_dicts and (_is_table(v) or (_is_table_array(v) and k != "cars"))]
-    if path:
-        out.append("")
-        header = ".".join(_key(p) for p in path)
-        out.append(f"[[{header}]]" if array else f"[{header}]")
-    for k, v in plain:
-        if isinstance(v, dict) and not v:
-            continue
-        out.append(f"{_key(k)} = {_scalar(v)}")
-    for k, v in subs:
-        if _is_table(v):
-            _emit(out, path + (k,), v, False)
-        else:
-            for item in v:
-                _emit(out, path + (k,), item, True)
-
-
 def to_toml(doc: dict[str, Any]) -> str:
     """The scenario file text of the form document ``doc`` (nested dicts become tables, the
     trains an array of tables, cars a list of names or inline tables)."""
@@ -122,9 +67,10 @@ def to_toml(doc: dict[str, Any]) -> str:
         raise BadRequest(400, "the scenario document must be a JSON object")
     ordered = {k: doc[k] for k in _TOP_ORDER if k in doc}
     ordered.update({k: v for k, v in doc.items() if k not in ordered})
-    out: list[str] = ["# written by couplersim gui; `couplersim run` reads this file unchanged"]
-    _emit(out, (), _clean(ordered), False)
-    return "\n".join(out) + "\n"
+    try:
+        return dumps_toml(_clean(ordered), header_comment="written by couplersim gui; `couplersim run` reads this file unchanged")
+    except TypeError as e:
+        raise BadRequest(400, str(e)) from None
 
 
 def _clean(v: Any) -> Any:

@@ -163,7 +163,12 @@ def _scalar(v: Any) -> str:
     if isinstance(v, float):
         return _float(v)
     if isinstance(v, str):
+        if "\n" in v and all(c in "\n\t" or ord(c) >= 0x20 for c in v) and "\x7f" not in v:
+            # a multi-line basic string, as a person writes a description
+            return '"""\n' + v.replace("\\", "\\\\").replace('"""', '""\\"') + '"""'
         return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, Mapping):  # a table inside a list of mixed items: inline
+        return "{ " + ", ".join(f"{_key(str(k))} = {_value(x)}" for k, x in v.items() if x is not None) + " }"
     raise TypeError(f"cannot write {type(v).__name__} {v!r} as a TOML value")
 
 
