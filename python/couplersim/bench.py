@@ -53,6 +53,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ._io import write_text_atomic
+
 #: balance-error criterion of B1 (relative to the initial energy)
 BALANCE_LIMIT = 1e-4
 #: RK4 steps tried in B1 (s), largest first
@@ -768,15 +770,7 @@ def table(report: dict[str, Any]) -> str:
 
 def write_json(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     """Write ``report`` to ``path`` atomically (a temporary sibling renamed into place)."""
-    p = Path(path)
-    tmp = p.with_name(f".{p.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(json.dumps(report, indent=2, allow_nan=False, default=_json_default) + "\n", encoding="utf-8")
-        os.replace(tmp, p)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return p
+    return write_text_atomic(path, json.dumps(report, indent=2, allow_nan=False, default=_json_default) + "\n")
 
 
 def _json_default(x: Any) -> Any:

@@ -15,11 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from ._io import write_text_atomic
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -319,23 +320,13 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- schema, paper-table
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _cmd_schema(args: argparse.Namespace) -> int:
     text = json.dumps(_scenario_module().schema(), indent=2, ensure_ascii=False) + "\n"
     if args.out:
         out = Path(args.out)
         if out.parent != Path("") and not out.parent.is_dir():
             raise BadInput(f"folder '{out.parent}' of --out does not exist")
-        _write_atomic(out, text)
+        write_text_atomic(out, text)
         print(f"schema written to {out}", file=sys.stderr)
     else:
         sys.stdout.write(text)
@@ -456,7 +447,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         print(f"\noverlay plots: {plots}/ ({len(v.plots)} PNG)")
     print(f"component written to {path} (+ {path.with_suffix('.csv').name})")
     if args.json:
-        _write_atomic(Path(args.json), json.dumps({"report": f.report, "validation": v.as_dict()}, indent=2, default=float) + "\n")
+        write_text_atomic(Path(args.json), json.dumps({"report": f.report, "validation": v.as_dict()}, indent=2, default=float) + "\n")
     return EXIT_OK
 
 

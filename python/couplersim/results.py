@@ -50,6 +50,7 @@ import numpy as np
 import pandas as pd
 
 from . import units as u
+from ._io import write_text_atomic
 from .result import Result
 
 #: Version of the results-folder layout (``summary.json`` ``schema_version``).
@@ -512,15 +513,7 @@ def _explicit_scenario(result: Result, scenario: Any) -> str | None:
 
 
 def _write_summary(folder: Path, summary: Mapping[str, Any]) -> None:
-    text = json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
-    path = folder / "summary.json"
-    tmp = folder / f".summary.json.tmp-{os.getpid()}"
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    write_text_atomic(folder / "summary.json", json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n")
 
 
 def _fill(
