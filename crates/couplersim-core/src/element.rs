@@ -118,6 +118,28 @@ pub struct LeafState {
     pub work: f64,
 }
 
+/// Constants of an element's law that depend only on its committed state ([`Element::prepare`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Prepared {
+    /// body: force at the largest committed deflection; tube: the yield force
+    y: f64,
+    /// body: plastic set of the unloading line through the largest committed deflection
+    p: f64,
+    /// rubber: the branch for extension [0] and compression [1] from the committed state
+    rub: [RubberPrep; 2],
+}
+
+/// A rubber branch from the committed state, with the forces that the inverse law looks up.
+#[derive(Debug, Clone, Copy, Default)]
+struct RubberPrep {
+    path: RubberPath,
+    /// branch force at the stroke and at zero deflection
+    f_top: f64,
+    f_bot: f64,
+    /// force of the direction's curve at the switch point (NaN when the stroke has none)
+    f_hs: f64,
+}
+
 #[inline]
 fn sgn(x: f64) -> i8 {
     if x > 0.0 {
@@ -484,8 +506,31 @@ impl Element {
         s
     }
 
+    /// What the law needs from the committed state `c` that costs table lookups or a search:
+    /// computed once per commit instead of in every trial and inverse of a series solve.
+    pub fn prepare(&self, c: &LeafState) -> Prepared {
+        match self {
+            Element::Body { curve, k_el } => {
+                let dmax_c = c.max_d.max(0.0);
+                let fmax = curve.eval(dmax_c);
+                Prepared { y: fmax, p: dmax_c - fmax / k_el, ..Default::default() }
+            }
+            Element::Tube { trigger, plateau, .. } => {
+                let triggered = c.flags & flag::TRIGGERED != 0;
+                Prepared { y: if triggered { plateau.eval(c.p) } else { *trigger }, ..Default::default() }
+            }
+            Element::Rubber(r) => Prepared { rub: [r.prepare(c, -1), r.prepare(c, 1)], ..Default::default() },
+            _ => Prepared::default(),
+        }
+    }
+
     /// [`Element::trial_with`] written into `s` (the evaluation's own slot, without a copy).
     pub fn trial_into(&self, c: &LeafState, d: f64, rate: f64, with_work: bool, s: &mut LeafState) {
+        self.trial_prepared(c, &self.prepare(c), d, rate, with_work, s)
+    }
+
+    /// [`Element::trial_into`] with `k = self.prepare(c)` (the same result, bit for bit).
+    pub fn trial_prepared(&self, c: &LeafState, k_c: &Prepared, d: f64, rate: f64, with_work: bool, s: &mut LeafState) {
         *s = *c;
         s.d = d;
         s.rate = rate;
@@ -518,11 +563,11 @@ impl Element {
                 let el = |f: f64| 0.5 * f * f / k;
                 s.work = c.work + el(s.f) - el(c.f) + force * (s.p - c.p);
             }
-            Element::Rubber(r) => r.trial(c, s, with_work),
+            Element::Rubber(r) => r.trial(c, k_c, s, with_work),
             Element::Tube { k, trigger, plateau, stroke } => {
                 let triggered = c.flags & flag::TRIGGERED != 0;
                 let ftr = k * (d - c.p);
-                let yield_c = if triggered { plateau.eval(c.p) } else { *trigger };
+                let yield_c = k_c.y;
                 let at_limit = c.flags & flag::LIMIT != 0;
                 // a re-trial at the committed point of a flowing tube stays plastic (a tie)
                 let holds = if c.branch == branch::PLASTIC { ftr < yield_c * (1.0 - TIE) } else { ftr <= yield_c };
@@ -552,7 +597,9 @@ impl Element {
                         s.branch = branch::PLASTIC;
                     }
                 }
-                s.work = c.work + 0.5 * (s.f * s.f - c.f * c.f) / k + plateau.integral(c.p, s.p) + snap;
+                // no plastic flow: no plastic work (skips two lookups)
+                let w_pl = if s.p == c.p { 0.0 } else { plateau.integral(c.p, s.p) };
+                s.work = c.work + 0.5 * (s.f * s.f - c.f * c.f) / k + w_pl + snap;
             }
             Element::Bolt { k, fs, travel, k_end } => {
                 let broken_law = |p: f64, x: f64| -> f64 {
@@ -587,8 +634,7 @@ impl Element {
             }
             Element::Body { curve, k_el } => {
                 let dmax_c = c.max_d.max(0.0);
-                let fmax = curve.eval(dmax_c);
-                let p_c = dmax_c - fmax / k_el;
+                let p_c = k_c.p;
                 // at the committed point of a collapsing body the state stays on the curve (a tie)
                 if d < dmax_c - TIE_D || (d <= dmax_c && c.branch != branch::PLASTIC) {
                     s.f = k_el * (d - p_c);
@@ -611,6 +657,11 @@ impl Element {
     /// Generalised inverse of the trial law: the deflection at which the element carries force
     /// `f`, from committed state `c`, and the compliance dδ/dF there (BIG on a plateau).
     pub fn deflection_at(&self, c: &LeafState, f: f64) -> (f64, f64) {
+        self.deflection_prepared(c, &self.prepare(c), f)
+    }
+
+    /// [`Element::deflection_at`] with `k_c = self.prepare(c)` (the same result, bit for bit).
+    pub fn deflection_prepared(&self, c: &LeafState, k_c: &Prepared, f: f64) -> (f64, f64) {
         let big_c = f64::INFINITY; // compliance on a plateau
         match self {
             Element::LinearSpring { k } => (f / k, 1.0 / k),
@@ -632,10 +683,10 @@ impl Element {
                     (BIG, big_c)
                 }
             }
-            Element::Rubber(r) => r.deflection_at(c, f),
-            Element::Tube { k, trigger, plateau, stroke } => {
+            Element::Rubber(r) => r.deflection_at(c, k_c, f),
+            Element::Tube { k, plateau, stroke, .. } => {
                 let triggered = c.flags & flag::TRIGGERED != 0;
-                let yield_c = if triggered { plateau.eval(c.p) } else { *trigger };
+                let yield_c = k_c.y;
                 if f <= yield_c || c.flags & flag::LIMIT != 0 {
                     return (c.p + f / k, 1.0 / k);
                 }
@@ -663,10 +714,8 @@ impl Element {
             }
             Element::Body { curve, k_el } => {
                 let dmax_c = c.max_d.max(0.0);
-                let fmax = curve.eval(dmax_c);
-                if f <= fmax {
-                    let p_c = dmax_c - fmax / k_el;
-                    return (p_c + f / k_el, 1.0 / k_el);
+                if f <= k_c.y {
+                    return (k_c.p + f / k_el, 1.0 / k_el);
                 }
                 match curve.first_reach(dmax_c, f) {
                     Some(x) => {
@@ -921,7 +970,7 @@ fn first_line_crossing(y: &Table, p0: f64, d: f64, k: f64) -> Option<f64> {
 /// states). Since `compile` requires K_eq to be at least as steep as every curve segment, this
 /// equals clamping the neutral line between the two curves; the switch point makes the state
 /// explicit and keeps a tie (K_eq equal to a segment's slope) on the curve.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct RubberPath {
     dir: i8,
     ad: f64,
@@ -1053,7 +1102,22 @@ impl Rubber {
         }
     }
 
-    fn trial(&self, c: &LeafState, s: &mut LeafState, with_work: bool) {
+    /// The branch for motion in direction `dir` (±1) from the committed state `c` and the
+    /// forces the inverse law needs on it.
+    fn prepare(&self, c: &LeafState, dir: i8) -> RubberPrep {
+        let (ad, af) = self.anchor(c, dir);
+        let path = self.path_from(c, dir, ad, af);
+        let f_hs = if dir > 0 && path.hs <= self.stroke {
+            self.load.eval(path.hs)
+        } else if dir < 0 && path.hs >= 0.0 {
+            self.unload.eval(path.hs)
+        } else {
+            f64::NAN
+        };
+        RubberPrep { path, f_top: self.force(&path, self.stroke).0, f_bot: self.force(&path, 0.0).0, f_hs }
+    }
+
+    fn trial(&self, c: &LeafState, k_c: &Prepared, s: &mut LeafState, with_work: bool) {
         let d = s.d;
         let (hc, fc) = self.hys_committed(c);
         let h = d.clamp(0.0, self.stroke);
@@ -1064,8 +1128,14 @@ impl Rubber {
         } else {
             c.dir
         };
-        let (ad, af) = self.anchor(c, dir);
-        let path = self.path_from(c, dir, ad, af);
+        let path = match dir {
+            0 => {
+                let (ad, af) = self.anchor(c, dir);
+                self.path_from(c, dir, ad, af)
+            }
+            _ => k_c.rub[(dir > 0) as usize].path,
+        };
+        let (ad, af) = (path.ad, path.af);
         let (fh, br) = self.force(&path, h);
         s.hs = path.hs;
         s.a_d = ad;
@@ -1137,23 +1207,21 @@ impl Rubber {
         sign * total
     }
 
-    fn deflection_at(&self, c: &LeafState, f: f64) -> (f64, f64) {
+    fn deflection_at(&self, c: &LeafState, k_c: &Prepared, f: f64) -> (f64, f64) {
         let (hc, fc) = self.hys_committed(c);
         let dir: i8 = if f >= fc { 1 } else { -1 };
-        let (ad, af) = self.anchor(c, dir);
-        let p = self.path_from(c, dir, ad, af);
-        let f_top = self.force(&p, self.stroke).0;
+        let RubberPrep { path: p, f_top, f_bot, f_hs } = k_c.rub[(dir > 0) as usize];
+        let (ad, af) = (p.ad, p.af);
         if f > f_top {
             return (self.stroke + (f - f_top) / self.k_solid, 1.0 / self.k_solid);
         }
-        let f_bot = self.force(&p, 0.0).0;
         if f < f_bot {
             return ((f - f_bot) / self.k_t, 1.0 / self.k_t);
         }
         let hn = ad + (f - af) / self.k_eq;
         // smallest h on the branch where the (non-decreasing) branch force reaches f
         let (h, slope) = if dir > 0 {
-            if p.hs <= self.stroke && f >= self.load.eval(p.hs) {
+            if p.hs <= self.stroke && f >= f_hs {
                 let h = self.load.inverse(f);
                 (h, self.load.slope(h))
             } else {
@@ -1164,7 +1232,7 @@ impl Rubber {
                     (hn, self.k_eq)
                 }
             }
-        } else if p.hs >= 0.0 && f <= self.unload.eval(p.hs) {
+        } else if p.hs >= 0.0 && f <= f_hs {
             let h = self.unload.inverse(f);
             (h, self.unload.slope(h))
         } else {

@@ -401,7 +401,7 @@ fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old:
         }
         end.modes[j] = new;
     }
-    hist.take(end);
+    hist.take(m, end);
     recompute
 }
 
@@ -469,7 +469,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
     // the state at t = 0 defines the initial regimes
     rhs(m, &lay, &hist, 0.0, &y, &mut f0, &mut st.end)?;
     st.rhs_evals += 1;
-    hist.take(&st.end);
+    hist.take(m, &st.end);
     let mut rec = Recorder::new(m, &lay, o, e0);
     rec.record(m, &lay, 0.0, &y, &st.end);
 

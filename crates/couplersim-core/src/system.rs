@@ -5,7 +5,7 @@
 //! the rate elements that sit in series chains, and the work quadratures (rate elements,
 //! interfaces, friction per car). Element history lives outside the vector, in the committed
 //! [`History`]; an evaluation reads it and writes trial states into a [`Scratch`].
-use crate::element::LeafState;
+use crate::element::{LeafState, Prepared};
 use crate::error::{Result, SimError};
 use crate::model::{Model, Node};
 use crate::roots::solve_increasing;
@@ -65,12 +65,17 @@ pub struct History {
     pub node_force: Vec<f64>,
     pub series: Vec<SeriesMemo>,
     pub modes: Vec<Mode>,
+    /// per leaf: what its law needs from the committed state (Element::prepare), looked up
+    /// once per commit instead of in every trial and inverse of the series solves
+    pub prep: Vec<Prepared>,
 }
 
 impl History {
     pub fn initial(m: &Model) -> History {
+        let leaves = vec![LeafState::default(); m.leaves.len()];
         History {
-            leaves: vec![LeafState::default(); m.leaves.len()],
+            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare(c)).collect(),
+            leaves,
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
             modes: m.cars.iter().map(|c| if c.friction.is_some() { Mode::Stuck } else { Mode::Free }).collect(),
@@ -78,12 +83,24 @@ impl History {
     }
 
     /// Commit the trial states of an evaluation.
-    pub fn take(&mut self, end: &Scratch) {
+    pub fn take(&mut self, m: &Model, end: &Scratch) {
+        for (l, leaf) in m.leaves.iter().enumerate() {
+            // unchanged committed state (bit for bit): its constants stay
+            if !same_bits(&self.leaves[l], &end.leaves[l]) {
+                self.prep[l] = leaf.element.prepare(&end.leaves[l]);
+            }
+        }
         self.leaves.copy_from_slice(&end.leaves);
         self.node_force.copy_from_slice(&end.node_force);
         self.series.copy_from_slice(&end.series);
         self.modes.copy_from_slice(&end.modes);
     }
+}
+
+/// Are two states equal bit for bit in what [`crate::element::Element::prepare`] reads?
+fn same_bits(a: &LeafState, b: &LeafState) -> bool {
+    let f = |s: &LeafState| [s.d, s.f, s.a_d, s.a_f, s.p, s.max_d, s.hs].map(f64::to_bits);
+    f(a) == f(b) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
 }
 
 /// Trial quantities written by one evaluation.
@@ -152,7 +169,7 @@ impl<'a> Eval<'a> {
                     f
                 } else {
                     let st = &mut self.out.leaves[l];
-                    leaf.element.trial_into(&self.h.leaves[l], d, rate, self.with_work, st);
+                    leaf.element.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate, self.with_work, st);
                     st.f
                 }
             }
@@ -201,7 +218,7 @@ impl<'a> Eval<'a> {
     /// Generalised inverse of a static node: deflection at force f and its compliance.
     fn deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         match &self.m.nodes[n] {
-            Node::Leaf(l) => Ok(self.m.leaves[*l].element.deflection_at(&self.h.leaves[*l], f)),
+            Node::Leaf(l) => Ok(self.m.leaves[*l].element.deflection_prepared(&self.h.leaves[*l], &self.h.prep[*l], f)),
             Node::Series { statics, .. } => {
                 let (mut d, mut c) = (0.0, 0.0);
                 for &k in statics.iter() {
