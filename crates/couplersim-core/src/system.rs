@@ -215,6 +215,17 @@ impl<'a> Eval<'a> {
         Ok(f)
     }
 
+    /// [`Eval::deflection`] with the usual case, a single element, inline (no `Result` to
+    /// pass back through memory in the innermost loop of the series solve).
+    #[inline(always)]
+    fn deflection_fast(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
+        if let Node::Leaf(l) = &self.m.nodes[n] {
+            let l = *l;
+            return Ok(self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f));
+        }
+        self.deflection(n, f)
+    }
+
     /// Generalised inverse of a static node: deflection at force f and its compliance.
     fn deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         match &self.m.nodes[n] {
@@ -270,7 +281,7 @@ impl<'a> Eval<'a> {
             |f| {
                 let (mut d, mut c) = (0.0, 0.0);
                 for (i, &k) in statics.iter().enumerate() {
-                    match self.deflection(k, f) {
+                    match self.deflection_fast(k, f) {
                         Ok((dk, ck)) => {
                             dc[i] = (dk, ck);
                             d += dk;
@@ -309,7 +320,7 @@ impl<'a> Eval<'a> {
     fn distribute(&mut self, statics: &[usize], f: f64, bracket: (f64, f64), target: f64, rate: f64, dc: &mut [(f64, f64)], dc_at_f: bool) -> Result<()> {
         if !dc_at_f {
             for (i, &k) in statics.iter().enumerate() {
-                dc[i] = self.deflection(k, f)?;
+                dc[i] = self.deflection_fast(k, f)?;
             }
         }
         let sum: f64 = dc.iter().map(|x| x.0).sum();
