@@ -154,6 +154,24 @@ impl<'a> Eval<'a> {
         SimError::NoConvergence { time_s: self.t, location: format!("interface '{}'", self.m.interfaces[self.iface].name) }
     }
 
+    /// [`Eval::force`] with the usual static member of a series, a single element, inline.
+    /// Anything else, or a force that is not finite (reported by `force`), goes the long way.
+    #[inline(always)]
+    fn force_fast(&mut self, n: usize, d: f64, rate: f64) -> Result<f64> {
+        if let Node::Leaf(l) = &self.m.nodes[n] {
+            let (l, leaf) = (*l, &self.m.leaves[*l]);
+            if leaf.work_index.is_none() {
+                let st = &mut self.out.leaves[l];
+                leaf.element.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate, self.with_work, st);
+                if st.f.is_finite() {
+                    self.out.node_force[n] = st.f;
+                    return Ok(st.f);
+                }
+            }
+        }
+        self.force(n, d, rate)
+    }
+
     /// Force of node `n` at deflection `d` and rate `rate`; writes the trial states below it.
     fn force(&mut self, n: usize, d: f64, rate: f64) -> Result<f64> {
         let f = match &self.m.nodes[n] {
@@ -344,7 +362,7 @@ impl<'a> Eval<'a> {
             } else {
                 1.0 / statics.len() as f64
             };
-            self.force(k, dc[i].0, rate * share)?;
+            self.force_fast(k, dc[i].0, rate * share)?;
         }
         Ok(())
     }
