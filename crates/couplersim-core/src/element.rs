@@ -759,24 +759,45 @@ impl Element {
     /// on, so that steps also land on the kinks of the tabulated curves.
     #[inline]
     pub fn regime(&self, s: &LeafState) -> Regime {
+        Regime { segment: self.segment(s), ..self.regime_without_segment(s) }
+    }
+
+    /// The table segment part of [`Element::regime`] (the costly part: a table lookup).
+    #[inline]
+    fn segment(&self, s: &LeafState) -> u32 {
         let plastic = s.branch == branch::PLASTIC;
-        let (dir, seg) = match self {
+        match self {
             // the curves' knots are kinks only while the force follows a curve (not on the
             // neutral line, in tension or against the solid block)
             Element::Rubber(r) => {
                 let on_curve = s.branch == branch::LOADING || s.branch == branch::UNLOADING;
-                (sgn(s.rate), if on_curve { r.load.seg(s.d.clamp(0.0, r.stroke)) as u32 } else { 0 })
+                if on_curve {
+                    r.load.seg(s.d.clamp(0.0, r.stroke)) as u32
+                } else {
+                    0
+                }
             }
-            Element::Tube { plateau, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { plateau.seg(s.p) as u32 } else { 0 }),
-            Element::Body { curve, .. } => (if plastic { sgn(s.rate) } else { 0 }, if plastic { curve.seg(s.d) as u32 } else { 0 }),
-            Element::Crush { .. } => (if plastic { sgn(s.rate) } else { 0 }, 0),
+            Element::Tube { plateau, .. } if plastic => plateau.seg(s.p) as u32,
+            Element::Body { curve, .. } if plastic => curve.seg(s.d) as u32,
             Element::Hydraulic { map, .. } => {
                 // the map holds its end values beyond the stroke range: no knot out there
                 let (i, j) = map.cell(s.d.clamp(0.0, map.max_stroke()), s.rate.max(0.0));
-                (0, (i as u32) << 16 | j as u32)
+                (i as u32) << 16 | j as u32
             }
-            _ => (0, 0),
+            _ => 0,
+        }
+    }
+
+    /// [`Element::regime`] with segment 0.
+    #[inline]
+    fn regime_without_segment(&self, s: &LeafState) -> Regime {
+        let plastic = s.branch == branch::PLASTIC;
+        let dir = match self {
+            Element::Rubber(_) => sgn(s.rate),
+            Element::Tube { .. } | Element::Body { .. } | Element::Crush { .. } if plastic => sgn(s.rate),
+            _ => 0,
         };
+        let seg = 0;
         // a hydraulic buffer that creeps (below REVERSAL_DEADBAND) counts as at rest: its law
         // keeps no history, and near the breakaway force integration noise would otherwise make
         // every step an event
@@ -788,12 +809,13 @@ impl Element {
     /// does not count.
     #[inline]
     pub fn regime_differs(&self, a: &LeafState, b: &LeafState, kinks: bool) -> bool {
-        let (ra, rb) = (self.regime(a), self.regime(b));
+        // the segments (table lookups) are looked up only when all else agrees
+        let (ra, rb) = (self.regime_without_segment(a), self.regime_without_segment(b));
         // a turn of the motion at a crawl (below REVERSAL_DEADBAND) is no event: the anchor it
         // would move lies within a few micrometres, and integration noise around rest would
         // otherwise make every step an event
         let dir_changed = ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
-        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || (kinks && ra.segment != rb.segment)
+        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || (kinks && self.segment(a) != self.segment(b))
     }
 
     /// Where between two trial states `a` (in the committed regime of `c`) and `b` (in another)
