@@ -99,8 +99,8 @@ impl History {
 
 /// Are two states equal bit for bit in what [`crate::element::Element::prepare`] reads?
 fn same_bits(a: &LeafState, b: &LeafState) -> bool {
-    let f = |s: &LeafState| [s.d, s.f, s.a_d, s.a_f, s.p, s.max_d, s.hs].map(f64::to_bits);
-    f(a) == f(b) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
+    let eq = |x: f64, y: f64| x.to_bits() == y.to_bits();
+    eq(a.d, b.d) && eq(a.f, b.f) && eq(a.a_d, b.a_d) && eq(a.a_f, b.a_f) && eq(a.p, b.p) && eq(a.max_d, b.max_d) && eq(a.hs, b.hs) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
 }
 
 /// Trial quantities written by one evaluation.
