@@ -5,7 +5,7 @@
 //! the rate elements that sit in series chains, and the work quadratures (rate elements,
 //! interfaces, friction per car). Element history lives outside the vector, in the committed
 //! [`History`]; an evaluation reads it and writes trial states into a [`Scratch`].
-use crate::element::LeafState;
+use crate::element::{LeafState, Prepared};
 use crate::error::{Result, SimError};
 use crate::model::{Model, Node};
 use crate::roots::solve_increasing;
@@ -65,12 +65,17 @@ pub struct History {
     pub node_force: Vec<f64>,
     pub series: Vec<SeriesMemo>,
     pub modes: Vec<Mode>,
+    /// per leaf: what its law needs from the committed state (Element::prepare), looked up
+    /// once per commit instead of in every trial and inverse of the series solves
+    pub prep: Vec<Prepared>,
 }
 
 impl History {
     pub fn initial(m: &Model) -> History {
+        let leaves = vec![LeafState::default(); m.leaves.len()];
         History {
-            leaves: vec![LeafState::default(); m.leaves.len()],
+            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare(c)).collect(),
+            leaves,
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
             modes: m.cars.iter().map(|c| if c.friction.is_some() { Mode::Stuck } else { Mode::Free }).collect(),
@@ -78,12 +83,24 @@ impl History {
     }
 
     /// Commit the trial states of an evaluation.
-    pub fn take(&mut self, end: &Scratch) {
+    pub fn take(&mut self, m: &Model, end: &Scratch) {
+        for (l, leaf) in m.leaves.iter().enumerate() {
+            // unchanged committed state (bit for bit): its constants stay
+            if !same_bits(&self.leaves[l], &end.leaves[l]) {
+                self.prep[l] = leaf.element.prepare(&end.leaves[l]);
+            }
+        }
         self.leaves.copy_from_slice(&end.leaves);
         self.node_force.copy_from_slice(&end.node_force);
         self.series.copy_from_slice(&end.series);
         self.modes.copy_from_slice(&end.modes);
     }
+}
+
+/// Are two states equal bit for bit in what [`crate::element::Element::prepare`] reads?
+fn same_bits(a: &LeafState, b: &LeafState) -> bool {
+    let eq = |x: f64, y: f64| x.to_bits() == y.to_bits();
+    eq(a.d, b.d) && eq(a.f, b.f) && eq(a.a_d, b.a_d) && eq(a.a_f, b.a_f) && eq(a.p, b.p) && eq(a.max_d, b.max_d) && eq(a.hs, b.hs) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
 }
 
 /// Trial quantities written by one evaluation.
@@ -137,6 +154,24 @@ impl<'a> Eval<'a> {
         SimError::NoConvergence { time_s: self.t, location: format!("interface '{}'", self.m.interfaces[self.iface].name) }
     }
 
+    /// [`Eval::force`] with the usual static member of a series, a single element, inline.
+    /// Anything else, or a force that is not finite (reported by `force`), goes the long way.
+    #[inline(always)]
+    fn force_fast(&mut self, n: usize, d: f64, rate: f64) -> Result<f64> {
+        if let Node::Leaf(l) = &self.m.nodes[n] {
+            let (l, leaf) = (*l, &self.m.leaves[*l]);
+            if leaf.work_index.is_none() {
+                let st = &mut self.out.leaves[l];
+                leaf.element.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate, self.with_work, st);
+                if st.f.is_finite() {
+                    self.out.node_force[n] = st.f;
+                    return Ok(st.f);
+                }
+            }
+        }
+        self.force(n, d, rate)
+    }
+
     /// Force of node `n` at deflection `d` and rate `rate`; writes the trial states below it.
     fn force(&mut self, n: usize, d: f64, rate: f64) -> Result<f64> {
         let f = match &self.m.nodes[n] {
@@ -152,7 +187,7 @@ impl<'a> Eval<'a> {
                     f
                 } else {
                     let st = &mut self.out.leaves[l];
-                    leaf.element.trial_into(&self.h.leaves[l], d, rate, self.with_work, st);
+                    leaf.element.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate, self.with_work, st);
                     st.f
                 }
             }
@@ -198,10 +233,21 @@ impl<'a> Eval<'a> {
         Ok(f)
     }
 
+    /// [`Eval::deflection`] with the usual case, a single element, inline (no `Result` to
+    /// pass back through memory in the innermost loop of the series solve).
+    #[inline(always)]
+    fn deflection_fast(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
+        if let Node::Leaf(l) = &self.m.nodes[n] {
+            let l = *l;
+            return Ok(self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f));
+        }
+        self.deflection(n, f)
+    }
+
     /// Generalised inverse of a static node: deflection at force f and its compliance.
     fn deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         match &self.m.nodes[n] {
-            Node::Leaf(l) => Ok(self.m.leaves[*l].element.deflection_at(&self.h.leaves[*l], f)),
+            Node::Leaf(l) => Ok(self.m.leaves[*l].element.deflection_prepared(&self.h.leaves[*l], &self.h.prep[*l], f)),
             Node::Series { statics, .. } => {
                 let (mut d, mut c) = (0.0, 0.0);
                 for &k in statics.iter() {
@@ -253,7 +299,7 @@ impl<'a> Eval<'a> {
             |f| {
                 let (mut d, mut c) = (0.0, 0.0);
                 for (i, &k) in statics.iter().enumerate() {
-                    match self.deflection(k, f) {
+                    match self.deflection_fast(k, f) {
                         Ok((dk, ck)) => {
                             dc[i] = (dk, ck);
                             d += dk;
@@ -292,7 +338,7 @@ impl<'a> Eval<'a> {
     fn distribute(&mut self, statics: &[usize], f: f64, bracket: (f64, f64), target: f64, rate: f64, dc: &mut [(f64, f64)], dc_at_f: bool) -> Result<()> {
         if !dc_at_f {
             for (i, &k) in statics.iter().enumerate() {
-                dc[i] = self.deflection(k, f)?;
+                dc[i] = self.deflection_fast(k, f)?;
             }
         }
         let sum: f64 = dc.iter().map(|x| x.0).sum();
@@ -316,7 +362,7 @@ impl<'a> Eval<'a> {
             } else {
                 1.0 / statics.len() as f64
             };
-            self.force(k, dc[i].0, rate * share)?;
+            self.force_fast(k, dc[i].0, rate * share)?;
         }
         Ok(())
     }
