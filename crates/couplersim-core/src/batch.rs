@@ -16,10 +16,23 @@ pub fn default_threads() -> usize {
 /// Compile and simulate every model with `threads` workers (0: one per core). `cancel` is read
 /// between runs and inside them; once set, the remaining runs end with `Cancelled`.
 pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, cancel: &AtomicBool) -> Vec<Result<SimResult>> {
+    simulate_many_with(specs, options, threads, cancel, &|r| r)
+}
+
+/// [`simulate_many`] with each finished run passed through `keep` in its worker, so a batch
+/// holds only what `keep` returns (e.g. [`SimResult::without_series`]: memory stays small
+/// however many runs there are).
+pub fn simulate_many_with<T: Send>(
+    specs: &[ModelSpec],
+    options: &Options,
+    threads: usize,
+    cancel: &AtomicBool,
+    keep: &(dyn Fn(SimResult) -> T + Sync),
+) -> Vec<Result<T>> {
     let n = specs.len();
     let threads = if threads == 0 { default_threads() } else { threads }.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<Result<SimResult>>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let slots: Vec<Mutex<Option<Result<T>>>> = (0..n).map(|_| Mutex::new(None)).collect();
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| loop {
@@ -32,7 +45,7 @@ pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, can
                 } else {
                     catch_unwind(AssertUnwindSafe(|| {
                         let model = Model::compile(&specs[i])?;
-                        simulate(&model, options, &mut |_| !cancel.load(Ordering::Relaxed))
+                        simulate(&model, options, &mut |_| !cancel.load(Ordering::Relaxed)).map(keep)
                     }))
                     .unwrap_or_else(|p| Err(SimError::Internal { reason: panic_message(p) }))
                 };
@@ -95,6 +108,22 @@ mod tests {
             assert_eq!(r.summary().interfaces[0].peak_force_n, one.summary().interfaces[0].peak_force_n);
             let expect = (i + 1) as f64 * 0.5 * (2e7f64 * 20_000.0).sqrt();
             assert!((r.summary().interfaces[0].peak_force_n / expect - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn a_batch_of_summaries_drops_the_time_series_and_keeps_the_summary() {
+        let specs: Vec<ModelSpec> = (1..=4).map(|i| spring_case(i as f64, 20_000.0)).collect();
+        let o = Options { method: Method::Rk4, dt: 1e-4, t_end: 0.2, output_dt: Some(1e-3), ..Default::default() };
+        let cancel = AtomicBool::new(false);
+        let full = simulate_many(&specs, &o, 2, &cancel);
+        let lean = simulate_many_with(&specs, &o, 2, &cancel, &SimResult::without_series);
+        for (f, l) in full.iter().zip(&lean) {
+            let (f, l) = (f.as_ref().unwrap(), l.as_ref().unwrap());
+            assert!(f.n_samples() > 100 && l.n_samples() == 0 && l.car_v.is_empty() && l.elem_force.is_empty());
+            assert_eq!(format!("{:?}", f.summary), format!("{:?}", l.summary));
+            assert_eq!(f.car_names, l.car_names);
+            assert_eq!(f.stats.steps, l.stats.steps);
         }
     }
 

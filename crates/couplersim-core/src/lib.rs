@@ -14,7 +14,7 @@ pub mod solver;
 pub mod system;
 pub mod table;
 
-pub use batch::simulate_many;
+pub use batch::{simulate_many, simulate_many_with};
 pub use element::{Category, ElementKind, LeafState};
 pub use error::{Result, SimError};
 pub use model::{CarSpec, ElementSpec, FrictionSpec, InterfaceSpec, Model, ModelSpec, NodeSpec, WALL};

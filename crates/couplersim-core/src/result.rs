@@ -120,6 +120,19 @@ impl SimResult {
     pub fn summary(&self) -> &Summary {
         self.summary.as_ref().expect("a finished result has a summary")
     }
+    /// The result without its time series (names, statistics, events and summary kept): what a
+    /// batch of many runs holds per run when only the summaries are wanted.
+    pub fn without_series(self) -> SimResult {
+        SimResult {
+            car_names: self.car_names,
+            iface_names: self.iface_names,
+            elem_names: self.elem_names,
+            stats: self.stats,
+            events: self.events,
+            summary: self.summary,
+            ..SimResult::default()
+        }
+    }
 }
 
 pub(crate) struct Recorder {
