@@ -6,30 +6,22 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 ./scripts/setup.sh
 
-# pdftoppm (Debian poppler-utils) renders the report PDF in tests/python/test_report.py
-if ! command -v pdftoppm >/dev/null 2>&1; then
-    echo "[test] installing poppler-utils (pdftoppm) with apt-get" >&2
+# Debian packages some tests need, installed with apt-get when missing:
+#   need_debian PROGRAM PACKAGE WHAT-NEEDS-IT
+need_debian() {
+    command -v "$1" >/dev/null 2>&1 && return 0
+    echo "[test] installing $2 ($1) with apt-get: $3" >&2
     if command -v apt-get >/dev/null 2>&1; then
         export DEBIAN_FRONTEND=noninteractive
-        apt-get install -y -q poppler-utils >&2 || { apt-get update -q >&2 && apt-get install -y -q poppler-utils >&2; } ||
-            echo "[test] warning: could not install poppler-utils; the PDF rendering test will fail" >&2
+        apt-get install -y -q "$2" >&2 || { apt-get update -q >&2 && apt-get install -y -q "$2" >&2; } ||
+            echo "[test] warning: could not install $2; $3 will fail" >&2
     else
-        echo "[test] warning: pdftoppm missing and no apt-get; the PDF rendering test will fail" >&2
+        echo "[test] warning: $1 missing and no apt-get; $3 will fail" >&2
     fi
-fi
-
-# Chromium (Debian's chromium package) for the browser tests of the GUI, tests/python/test_gui_browser.py
-# (driven by Playwright; in CI they fail rather than skip without it)
-if [ ! -x /usr/bin/chromium ]; then
-    echo "[test] installing chromium with apt-get (browser tests of the GUI)" >&2
-    if command -v apt-get >/dev/null 2>&1; then
-        export DEBIAN_FRONTEND=noninteractive
-        apt-get install -y -q chromium >&2 || { apt-get update -q >&2 && apt-get install -y -q chromium >&2; } ||
-            echo "[test] warning: could not install chromium; the GUI browser tests will be skipped (fail in CI)" >&2
-    else
-        echo "[test] warning: /usr/bin/chromium missing and no apt-get; the GUI browser tests will be skipped (fail in CI)" >&2
-    fi
-fi
+}
+need_debian pdftoppm poppler-utils "the PDF rendering test (tests/python/test_report.py)"
+# Playwright drives Debian's chromium in the GUI's browser tests (in CI they fail rather than skip without it)
+need_debian /usr/bin/chromium chromium "the GUI browser tests (tests/python/test_gui_browser.py)"
 
 # the build environment maturin uses, so cargo shares pyo3's build configuration with it
 # instead of rebuilding pyo3 (and again at the next setup)
