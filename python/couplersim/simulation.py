@@ -37,6 +37,7 @@ def solver_options(
     max_steps: int = 50_000_000,
     locate_events: bool = True,
     locate_kinks: bool = True,
+    kink_min_change: float | None = None,
     event_tol: float = 1e-7,
     h_max: float = 5e-3,
     h_min: float = 1e-12,
@@ -60,6 +61,7 @@ def solver_options(
         "output_dt": None if output_dt is None else float(output_dt),
         "locate_events": bool(locate_events),
         "locate_kinks": bool(locate_kinks),
+        "kink_min_change": None if kink_min_change is None else float(kink_min_change),
         "event_tol": float(event_tol),
     }
 
@@ -76,6 +78,7 @@ def simulate(
     max_steps: int = 50_000_000,
     locate_events: bool = True,
     locate_kinks: bool = True,
+    kink_min_change: float | None = None,
     event_tol: float = 1e-7,
     h_max: float = 5e-3,
     h_min: float = 1e-12,
@@ -87,8 +90,10 @@ def simulate(
     ``solver``: ``"dopri5"`` (adaptive Dormand–Prince 5(4) with ``rtol``/``atol``, steps up to
     ``h_max``) or ``"rk4"`` (classical Runge–Kutta, fixed step ``dt``). ``output_dt``: sampling
     interval of the results (None: every accepted step). ``locate_events``: shorten steps to
-    land on regime switches (to ``event_tol`` s); ``locate_kinks``: also on the knots of tabulated
-    curves (more accurate element energies, more steps). ``max_steps``: budget of step attempts.
+    land on regime switches (to ``event_tol`` s); ``locate_kinks``: also on the kinks of tabulated
+    curves, the knots where the slope changes by more than ``kink_min_change`` (relative to the
+    steeper side; 0: every knot; None: √rtol up to 0.05 for dopri5, 0.05 for rk4), for more
+    accurate element energies at the cost of more steps. ``max_steps``: budget of step attempts.
     ``progress(t_s)`` is called now and then with the simulated time; returning False cancels
     the run (:class:`~couplersim.Cancelled`).
 
@@ -107,6 +112,7 @@ def simulate(
         max_steps=max_steps,
         locate_events=locate_events,
         locate_kinks=locate_kinks,
+        kink_min_change=kink_min_change,
         event_tol=event_tol,
         h_max=h_max,
         h_min=h_min,

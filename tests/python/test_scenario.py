@@ -280,7 +280,8 @@ def test_explicit_round_trip_every_element_kind(tmp_path: Path) -> None:
     assert kinds == set(cs.model.ELEMENT_KINDS)
     m.validate()
     opts = {"solver": "rk4", "dt": 1e-5, "t_end": 0.3, "output_dt": None, "rtol": 1e-7, "atol": 1e-10,
-            "max_steps": 1000, "locate_events": False, "event_tol": 1e-8, "h_max": 1e-3, "h_min": 1e-13, "h_init": 1e-6}
+            "max_steps": 1000, "locate_events": False, "kink_min_change": 0.02, "event_tol": 1e-8, "h_max": 1e-3, "h_min": 1e-13,
+            "h_init": 1e-6}
     text = dumps(m, opts)
     tomllib.loads(text)  # valid TOML
     assert "output_every_step = true" in text
@@ -426,6 +427,8 @@ ERROR_CASES = [
     ("wrong type list", 'cars = ["Tc", "T", { mass_t = 41.5, body_end = "car_body_end" }]', "cars = 3", "trains[1].cars", 3,
      "cars = 3", ["non-empty list"]),
     ("solver method", 'method = "dopri5"', 'method = "rk45"', "solver.method", "rk45", 'method = "rk45"', ["'rk4', 'dopri5'"]),
+    ("negative kink threshold", 'method = "dopri5"', 'method = "dopri5"\nkink_min_change = -0.01', "solver.kink_min_change", -0.01,
+     "kink_min_change = -0.01", ["must not be negative", ">= 0"]),
     ("bad coupler position", '{ "1" = ', '{ "3" = ', "trains[0].intermediate_coupler_at.3", "intermediate_coupler_strong",
      '{ "3" = ', ["not an interface of this 3-car train", "valid names: 1, 2"]),
     ("wrong kind", 'end_coupler = "end_coupler"\nintermediate_coupler = "intermediate_coupler"\nintermediate_coupler_at',

@@ -4,7 +4,8 @@
 //! median wall time, the solver counters, the time per rhs evaluation and the energy figures.
 //!
 //! Usage: cargo run --release --example bench_heavy -- MODEL.json [N] [dopri5|rk4|both]
-//! Environment: NO_KINKS=1 runs with locate_kinks = false, NO_EVENTS=1 with locate_events = false.
+//! Environment: RTOL sets the dopri5 rtol (default 1e-3), RK4_DT=seconds the RK4 step (default 4e-4),
+//! KINK_MIN sets kink_min_change (default: automatic), NO_KINKS=1 runs with locate_kinks = false, NO_EVENTS=1 with locate_events = false.
 use couplersim_core::*;
 
 fn main() {
@@ -15,13 +16,16 @@ fn main() {
     let model = Model::compile(&spec).expect("model compiles");
     let kinks = std::env::var("NO_KINKS").is_err();
     let events = std::env::var("NO_EVENTS").is_err();
-    let base = Options { t_end: 5.0, output_dt: Some(1e-3), locate_kinks: kinks, locate_events: events, ..Default::default() };
+    let kink_min_change = std::env::var("KINK_MIN").ok().map(|s| s.parse().expect("KINK_MIN"));
+    let base = Options { t_end: 5.0, output_dt: Some(1e-3), locate_kinks: kinks, kink_min_change, locate_events: events, ..Default::default() };
     let mut cases = Vec::new();
     if which != "rk4" {
-        cases.push(("dopri5 rtol 1e-3", Options { method: Method::Dopri5, rtol: 1e-3, atol: 1e-9, ..base.clone() }));
+        let rtol: f64 = std::env::var("RTOL").ok().map(|s| s.parse().expect("RTOL")).unwrap_or(1e-3);
+        cases.push(("dopri5", Options { method: Method::Dopri5, rtol, atol: 1e-9, ..base.clone() }));
     }
     if which != "dopri5" {
-        cases.push(("rk4 dt 0.4 ms", Options { method: Method::Rk4, dt: 4e-4, ..base.clone() }));
+        let dt: f64 = std::env::var("RK4_DT").ok().map(|s| s.parse().expect("RK4_DT")).unwrap_or(4e-4);
+        cases.push(("rk4", Options { method: Method::Rk4, dt, ..base.clone() }));
     }
     for (label, o) in cases {
         let mut walls = Vec::new();

@@ -245,6 +245,9 @@ pub struct Rubber {
     pub stroke: f64,
     pub k_solid: f64,
     pub k_t: f64,
+    /// per knot of the shared deflection grid: the larger relative change of slope of the two
+    /// curves there (see [`crate::table::slope_change`])
+    pub bend: Vec<f64>,
 }
 
 fn positive(path: &str, key: &str, v: f64) -> Result<f64> {
@@ -392,7 +395,9 @@ impl ElementKind {
                         ),
                     ));
                 }
+                let bend = load.bends().iter().zip(unload.bends()).map(|(a, b)| a.max(*b)).collect();
                 Element::Rubber(Rubber {
+                    bend,
                     stroke: load.x_max(),
                     load,
                     unload,
@@ -759,12 +764,14 @@ impl Element {
     /// on, so that steps also land on the kinks of the tabulated curves.
     #[inline]
     pub fn regime(&self, s: &LeafState) -> Regime {
-        Regime { segment: self.segment(s), ..self.regime_without_segment(s) }
+        Regime { segment: self.segment(s, 0.0), ..self.regime_without_segment(s) }
     }
 
-    /// The table segment part of [`Element::regime`] (the costly part: a table lookup).
+    /// The table segment part of [`Element::regime`] (the costly part: a table lookup): the
+    /// piece of the curve between the knots where its slope changes by more than
+    /// `min_change`.
     #[inline]
-    fn segment(&self, s: &LeafState) -> u32 {
+    fn segment(&self, s: &LeafState, min_change: f64) -> u32 {
         let plastic = s.branch == branch::PLASTIC;
         match self {
             // the curves' knots are kinks only while the force follows a curve (not on the
@@ -772,17 +779,17 @@ impl Element {
             Element::Rubber(r) => {
                 let on_curve = s.branch == branch::LOADING || s.branch == branch::UNLOADING;
                 if on_curve {
-                    r.load.seg(s.d.clamp(0.0, r.stroke)) as u32
+                    crate::table::kinks_before(&r.bend, r.load.seg(s.d.clamp(0.0, r.stroke)) + 1, min_change)
                 } else {
                     0
                 }
             }
-            Element::Tube { plateau, .. } if plastic => plateau.seg(s.p) as u32,
-            Element::Body { curve, .. } if plastic => curve.seg(s.d) as u32,
+            Element::Tube { plateau, .. } if plastic => plateau.kink_seg(s.p, min_change),
+            Element::Body { curve, .. } if plastic => curve.kink_seg(s.d, min_change),
             Element::Hydraulic { map, .. } => {
                 // the map holds its end values beyond the stroke range: no knot out there
-                let (i, j) = map.cell(s.d.clamp(0.0, map.max_stroke()), s.rate.max(0.0));
-                (i as u32) << 16 | j as u32
+                let (i, j) = map.kink_cell(s.d.clamp(0.0, map.max_stroke()), s.rate.max(0.0), min_change);
+                i << 16 | j
             }
             _ => 0,
         }
@@ -805,17 +812,18 @@ impl Element {
         Regime { branch: if creeps { branch::AT_REST } else { s.branch }, dir, flags: s.flags, segment: seg }
     }
 
-    /// Do two states differ in regime? With `kinks = false` a change of table segment alone
-    /// does not count.
+    /// Do two states differ in regime? `kinks`: Some(min_change) counts a move across a knot
+    /// where the curve's slope changes by more than min_change (relative) as a switch too,
+    /// None does not.
     #[inline]
-    pub fn regime_differs(&self, a: &LeafState, b: &LeafState, kinks: bool) -> bool {
+    pub fn regime_differs(&self, a: &LeafState, b: &LeafState, kinks: Option<f64>) -> bool {
         // the segments (table lookups) are looked up only when all else agrees
         let (ra, rb) = (self.regime_without_segment(a), self.regime_without_segment(b));
         // a turn of the motion at a crawl (below REVERSAL_DEADBAND) is no event: the anchor it
         // would move lies within a few micrometres, and integration noise around rest would
         // otherwise make every step an event
         let dir_changed = ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
-        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || (kinks && self.segment(a) != self.segment(b))
+        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || kinks.is_some_and(|c| self.segment(a, c) != self.segment(b, c))
     }
 
     /// Where between two trial states `a` (in the committed regime of `c`) and `b` (in another)
@@ -824,7 +832,7 @@ impl Element {
     /// is in (a turn of the motion, a knot of the curve it follows with `kinks`, a yield
     /// point). Only a guess for the event location, which checks the regime itself; None when
     /// the element knows none.
-    pub fn switch_fraction(&self, c: &LeafState, a: &LeafState, b: &LeafState, kinks: bool) -> Option<f64> {
+    pub fn switch_fraction(&self, c: &LeafState, a: &LeafState, b: &LeafState, kinks: Option<f64>) -> Option<f64> {
         let mut first = f64::INFINITY;
         // strictly inside: a threshold at an end (a state right on it) tells nothing
         let mut cross = |x0: f64, x1: f64, at: f64| {
@@ -832,9 +840,10 @@ impl Element {
                 first = first.min((at - x0) / (x1 - x0));
             }
         };
-        let knots = |x0: f64, x1: f64, xs: &[f64], cross: &mut dyn FnMut(f64, f64, f64)| {
-            if kinks {
-                xs.iter().for_each(|&x| cross(x0, x1, x));
+        // the knots that count as kinks (see regime_differs), with their slope changes
+        let knots = |x0: f64, x1: f64, xs: &[f64], bend: &[f64], cross: &mut dyn FnMut(f64, f64, f64)| {
+            if let Some(c) = kinks {
+                xs.iter().zip(bend).filter(|(_, &b)| b > c).for_each(|(&x, _)| cross(x0, x1, x));
             }
         };
         // a turn of the motion counts once the speed is beyond the dead band the other way
@@ -851,7 +860,7 @@ impl Element {
                 if a.branch == branch::LOADING || a.branch == branch::UNLOADING {
                     // a curve is left when the motion turns back past the committed point
                     cross(a.d, b.d, c.d.clamp(0.0, r.stroke));
-                    knots(a.d, b.d, r.load.xs(), &mut cross);
+                    knots(a.d, b.d, r.load.xs(), &r.bend, &mut cross);
                 } else if a.branch == branch::NEUTRAL {
                     // the neutral line meets the curve of its direction
                     cross(a.d, b.d, a.hs);
@@ -863,7 +872,7 @@ impl Element {
                     if let Some(at) = turn {
                         cross(a.rate, b.rate, at);
                     }
-                    knots(a.p, b.p, plateau.xs(), &mut cross);
+                    knots(a.p, b.p, plateau.xs(), plateau.bends(), &mut cross);
                 } else {
                     let yield_c = if c.flags & flag::TRIGGERED != 0 { plateau.eval(c.p) } else { *trigger };
                     cross(a.d, b.d, c.p + yield_c / k);
@@ -874,7 +883,7 @@ impl Element {
                     if let Some(at) = turn {
                         cross(a.rate, b.rate, at);
                     }
-                    knots(a.d, b.d, curve.xs(), &mut cross);
+                    knots(a.d, b.d, curve.xs(), curve.bends(), &mut cross);
                 } else {
                     cross(a.d, b.d, c.max_d.max(0.0));
                 }
@@ -892,8 +901,8 @@ impl Element {
                 for at in [0.0, REVERSAL_DEADBAND, -REVERSAL_DEADBAND] {
                     cross(a.rate, b.rate, at);
                 }
-                knots(a.d, b.d, &map.strokes, &mut cross);
-                knots(a.rate.max(0.0), b.rate.max(0.0), &map.velocities, &mut cross);
+                knots(a.d, b.d, &map.strokes, &map.stroke_bend, &mut cross);
+                knots(a.rate.max(0.0), b.rate.max(0.0), &map.velocities, &map.velocity_bend, &mut cross);
             }
             Element::Gap { gap, .. } => cross(a.d, b.d, *gap),
             Element::Bolt { k, fs, travel, .. } => match (c.flags & flag::BROKEN != 0, travel) {

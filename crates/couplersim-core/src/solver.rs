@@ -47,9 +47,13 @@ pub struct Options {
     pub output_dt: Option<f64>,
     /// land steps on regime switches
     pub locate_events: bool,
-    /// also land steps on the kinks of tabulated curves (knots); more accurate energy paths,
-    /// more steps
+    /// also land steps on the kinks of tabulated curves: the knots where the slope changes by
+    /// more than `kink_min_change`; more accurate energy paths, more steps
     pub locate_kinks: bool,
+    /// smallest relative change of slope, |k_right − k_left| / max(|k_left|, |k_right|), that
+    /// makes a knot a kink to land on (0: every knot where the slope changes). None: chosen
+    /// from the accuracy asked for ([`Options::kinks`]).
+    pub kink_min_change: Option<f64>,
     /// width to which a switch is located, s
     pub event_tol: f64,
 }
@@ -69,12 +73,35 @@ impl Default for Options {
             output_dt: Some(1e-3),
             locate_events: true,
             locate_kinks: true,
+            kink_min_change: None,
             event_tol: 1e-7,
         }
     }
 }
 
+/// Largest automatic [`Options::kink_min_change`].
+pub const KINK_MIN_CHANGE: f64 = 0.05;
+
 impl Options {
+    /// Which knots count as regime switches (see [`crate::element::Element::regime_differs`]):
+    /// None without `locate_kinks`, else the smallest slope change of a kink.
+    ///
+    /// Automatic choice: the knots of a finely sampled smooth curve bend it by a percent or so.
+    /// RK4's fixed steps cross such a knot with an error of the order of their own
+    /// (measured on the rig scenarios: the balance error stays below 2e-7 at dt = 0.4 ms), so
+    /// RK4 lands on knots that bend the curve by more than [`KINK_MIN_CHANGE`]. Dormand–Prince
+    /// steps are long and its error estimate misses a knot crossed inside a step, so the
+    /// threshold follows the tolerance: √rtol (at most [`KINK_MIN_CHANGE`]), which every knot
+    /// of the shipped rubber curves passes at rtol = 1e-6 and none at 1e-3; the balance errors
+    /// of the rig scenarios then stay below rtol / 100.
+    pub fn kinks(&self) -> Option<f64> {
+        let auto = match self.method {
+            Method::Rk4 => KINK_MIN_CHANGE,
+            Method::Dopri5 => self.rtol.sqrt().min(KINK_MIN_CHANGE),
+        };
+        self.locate_kinks.then(|| self.kink_min_change.unwrap_or(auto))
+    }
+
     pub fn validate(&self) -> Result<()> {
         let pos = |k: &str, v: f64| -> Result<()> {
             if v.is_finite() && v > 0.0 {
@@ -100,6 +127,11 @@ impl Options {
             pos("output_dt", o)?;
         }
         pos("event_tol", self.event_tol)?;
+        if let Some(c) = self.kink_min_change {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(SimError::invalid("solver.kink_min_change", format!("must be zero or positive, got {c}")));
+            }
+        }
         Ok(())
     }
 }
@@ -210,7 +242,7 @@ pub(crate) fn hermite(th: f64, h: f64, y0: &[f64], f0: &[f64], y1: &[f64], f1: &
 }
 
 /// Does any element or car end the step in another regime than it started?
-fn regime_changed(m: &Model, hist: &History, end: &Scratch, kinks: bool) -> bool {
+fn regime_changed(m: &Model, hist: &History, end: &Scratch, kinks: Option<f64>) -> bool {
     for (l, leaf) in m.leaves.iter().enumerate() {
         if leaf.element.regime_differs(&end.leaves[l], &hist.leaves[l], kinks) {
             return true;
@@ -515,11 +547,11 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
-        if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.locate_kinks) {
+        if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()) {
             // locate the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
             // step's cubic Hermite interpolant, then take one real step to there.
             let width = o.event_tol.max(1e-4 * hs);
-            let watch = Watch::of(m, &hist, &st.end, o.locate_kinks);
+            let watch = Watch::of(m, &hist, &st.end, o.kinks());
             let hi = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
             // the real step lands a little past the interpolant's switch; should the switch not
             // show yet, the step is accepted as it is and the next one finds it at once. A step
@@ -542,7 +574,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, &mut st.stage)?;
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
-        let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, true));
+        let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, Some(0.0)));
         let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut events) || located;
         t = t_new;
         y.copy_from_slice(&st.y_new);
@@ -558,7 +590,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             f0.copy_from_slice(&st.f_new);
             for _ in 0..4 {
                 rhs_part(m, &lay, &hist, t, &y, &mut f0, &mut st.end, true, only)?;
-                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end, o.locate_kinks) || forces_moved(&hist, &st.end);
+                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end, o.kinks()) || forces_moved(&hist, &st.end);
                 if !moved {
                     break;
                 }

@@ -440,11 +440,12 @@ pub struct Watch {
     pub leaves: Vec<usize>,
     /// (car, the interfaces that push it)
     pub cars: Vec<(usize, Vec<usize>)>,
-    pub kinks: bool,
+    /// which knots count as switches (see [`crate::element::Element::regime_differs`])
+    pub kinks: Option<f64>,
 }
 
 impl Watch {
-    pub fn of(m: &Model, h: &History, end: &Scratch, kinks: bool) -> Watch {
+    pub fn of(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>) -> Watch {
         let mut w = Watch { kinks, ..Default::default() };
         for (l, leaf) in m.leaves.iter().enumerate() {
             if leaf.element.regime_differs(&end.leaves[l], &h.leaves[l], kinks) {

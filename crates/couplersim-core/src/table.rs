@@ -43,6 +43,24 @@ pub struct Table {
     /// search hints: 1 / mean knot step in x and in y
     inv_dx: f64,
     inv_dy: f64,
+    /// relative change of slope at each knot (0 at the two ends, whose segments extrapolate)
+    bend: Vec<f64>,
+}
+
+/// Relative change between two slopes: |b − a| / max(|a|, |b|) (0 when equal).
+pub fn slope_change(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (b - a).abs() / a.abs().max(b.abs())
+    }
+}
+
+/// How many of the knots `bend[..upto]` change the slope by more than `min_change`: the index
+/// of the piece between two kinks that holds a point past those knots.
+#[inline]
+pub fn kinks_before(bend: &[f64], upto: usize, min_change: f64) -> u32 {
+    bend[..upto.min(bend.len())].iter().filter(|&&b| b > min_change).count() as u32
 }
 
 impl Table {
@@ -70,9 +88,13 @@ impl Table {
         for i in 1..x.len() {
             cum[i] = cum[i - 1] + 0.5 * (y[i] + y[i - 1]) * (x[i] - x[i - 1]);
         }
-        let k = x.windows(2).zip(y.windows(2)).map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0])).collect();
+        let k: Vec<f64> = x.windows(2).zip(y.windows(2)).map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0])).collect();
+        let mut bend = vec![0.0; x.len()];
+        for i in 1..x.len() - 1 {
+            bend[i] = slope_change(k[i - 1], k[i]);
+        }
         let (inv_dx, inv_dy) = (inv_mean_step(&x), inv_mean_step(&y));
-        Ok(Table { x, y, cum, k, inv_dx, inv_dy })
+        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend })
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -86,6 +108,18 @@ impl Table {
     }
     pub fn x_max(&self) -> f64 {
         *self.x.last().unwrap()
+    }
+
+    /// Relative change of slope at each knot (see [`slope_change`]; 0 at the ends).
+    pub fn bends(&self) -> &[f64] {
+        &self.bend
+    }
+
+    /// Index of the piece of the curve holding x between the kinks, the knots where the slope
+    /// changes by more than `min_change` (with 0: every knot where it changes at all).
+    #[inline]
+    pub fn kink_seg(&self, x: f64, min_change: f64) -> u32 {
+        kinks_before(&self.bend, self.seg(x) + 1, min_change)
     }
 
     /// Index i of the segment [x_i, x_{i+1}] used for x (end segments extrapolate).
@@ -201,6 +235,10 @@ pub struct ForceMap {
     /// search hints: 1 / mean step of the stroke and of the velocity grid
     inv_ds: f64,
     inv_dv: f64,
+    /// largest relative change of slope across each stroke knot (over all velocity rows) and
+    /// each velocity knot (over all strokes); the end knots count as kinks (infinite)
+    pub stroke_bend: Vec<f64>,
+    pub velocity_bend: Vec<f64>,
 }
 
 /// How the map is extended beyond the highest tabulated velocity v_n.
@@ -257,7 +295,27 @@ impl ForceMap {
             }
         }
         let (inv_ds, inv_dv) = (inv_mean_step(&strokes), inv_mean_step(&velocities));
-        Ok(ForceMap { strokes, velocities, forces, extrapolation, inv_ds, inv_dv })
+        let (n, m) = (strokes.len(), velocities.len());
+        let mut stroke_bend = vec![f64::INFINITY; n];
+        for i in 1..n - 1 {
+            let at = |j: usize| {
+                let r = &forces[j];
+                let left = (r[i] - r[i - 1]) / (strokes[i] - strokes[i - 1]);
+                let right = (r[i + 1] - r[i]) / (strokes[i + 1] - strokes[i]);
+                slope_change(left, right)
+            };
+            stroke_bend[i] = (0..m).map(at).fold(0.0, f64::max);
+        }
+        let mut velocity_bend = vec![f64::INFINITY; m];
+        for j in 1..m - 1 {
+            let at = |i: usize| {
+                let left = (forces[j][i] - forces[j - 1][i]) / (velocities[j] - velocities[j - 1]);
+                let right = (forces[j + 1][i] - forces[j][i]) / (velocities[j + 1] - velocities[j]);
+                slope_change(left, right)
+            };
+            velocity_bend[j] = (0..n).map(at).fold(0.0, f64::max);
+        }
+        Ok(ForceMap { strokes, velocities, forces, extrapolation, inv_ds, inv_dv, stroke_bend, velocity_bend })
     }
 
     #[inline]
@@ -365,6 +423,13 @@ impl ForceMap {
         (i, j)
     }
 
+    /// [`ForceMap::cell`] counting only the knots where the slope changes by more than
+    /// `min_change` (see [`Table::kink_seg`]).
+    pub fn kink_cell(&self, s: f64, v: f64, min_change: f64) -> (u32, u32) {
+        let (i, j) = self.cell(s, v);
+        (kinks_before(&self.stroke_bend, i, min_change), kinks_before(&self.velocity_bend, j, min_change))
+    }
+
     pub fn max_stroke(&self) -> f64 {
         *self.strokes.last().unwrap()
     }
@@ -376,6 +441,41 @@ mod tests {
 
     fn t() -> Table {
         Table::new(vec![0.0, 1.0, 3.0], vec![0.0, 2.0, 3.0], "t").unwrap()
+    }
+
+    #[test]
+    fn bends_and_kink_segments() {
+        // slopes 2, then 0.5: the middle knot bends the curve by 75 %
+        let t = t();
+        assert_eq!(t.bends(), &[0.0, 0.75, 0.0]);
+        assert_eq!((t.kink_seg(0.5, 0.0), t.kink_seg(2.0, 0.0)), (0, 1));
+        assert_eq!((t.kink_seg(0.5, 0.8), t.kink_seg(2.0, 0.8)), (0, 0));
+        // a straight line sampled at several knots has no kink
+        let line = Table::new(vec![0.0, 1.0, 2.0, 4.0], vec![1.0, 3.0, 5.0, 9.0], "line").unwrap();
+        assert!(line.bends().iter().all(|&b| b.abs() < 1e-15));
+        assert_eq!(line.kink_seg(3.0, 0.0), 0);
+        assert_eq!(slope_change(-1.0, 1.0), 2.0);
+        assert_eq!(slope_change(0.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn force_map_bends() {
+        // stroke slopes 10, 10 / 10, 30 / 10, 40 at v = 0 / 1 / 2 (bends 0, 2/3, 3/4); velocity
+        // slopes 5, 5 / 5, 5 / 25, 15 at strokes 0 / 1 / 2 (bends 0, 0, 0.4)
+        let m = ForceMap::new(
+            vec![0.0, 1.0, 2.0],
+            vec![0.0, 1.0, 2.0],
+            vec![vec![0.0, 10.0, 20.0], vec![5.0, 15.0, 45.0], vec![10.0, 20.0, 60.0]],
+            VelocityExtrapolation::Linear,
+            "m",
+        )
+        .unwrap();
+        assert!(m.stroke_bend[0].is_infinite() && m.stroke_bend[2].is_infinite());
+        assert!((m.stroke_bend[1] - 0.75).abs() < 1e-12, "{:?}", m.stroke_bend);
+        assert!((m.velocity_bend[1] - 0.4).abs() < 1e-12, "{:?}", m.velocity_bend);
+        assert_eq!(m.kink_cell(1.5, 1.5, 0.0), (2, 2));
+        assert_eq!(m.kink_cell(1.5, 1.5, 0.5), (2, 1));
+        assert_eq!(m.kink_cell(1.5, 1.5, 0.8), (1, 1));
     }
 
     #[test]

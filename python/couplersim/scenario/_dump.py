@@ -26,6 +26,7 @@ _OPTION_KEY: dict[str, str] = {
     "max_steps": "max_steps",
     "locate_events": "locate_events",
     "locate_kinks": "locate_kinks",
+    "kink_min_change": "kink_min_change",
     "event_tol": "event_tol_s",
     "h_max": "h_max_s",
     "h_min": "h_min_s",
