@@ -57,8 +57,10 @@ from ._io import write_text_atomic
 
 #: balance-error criterion of B1 (relative to the initial energy)
 BALANCE_LIMIT = 1e-4
-#: RK4 steps tried in B1 (s), largest first
-RK4_DTS = (4e-4, 2e-4, 1e-4, 5e-5)
+#: RK4 steps tried in B1 (s), largest first. Steps end on located switches, so RK4 stays
+#: stable and accurate well beyond the stability limit of the stiffest elastic contact;
+#: ``agreement_with_adaptive`` in the report shows how close it stays to the adaptive run.
+RK4_DTS = (8e-3, 4e-3, 2e-3, 1e-3, 4e-4, 2e-4, 1e-4, 5e-5)
 #: dopri5 relative tolerances tried in B1, loosest first
 DOPRI5_RTOLS = (1e-3, 1e-4, 1e-5, 1e-6)
 #: absolute tolerance of the adaptive runs (m, m/s); couplersim's default
@@ -314,6 +316,7 @@ def bench_b1(model: Any, t_end: float, output_dt: float | None, repeat: int, say
 
     out: dict[str, Any] = {"t_end_s": t_end, "balance_limit": BALANCE_LIMIT}
     first_pending = [True]  # on_first is called once, after the first run
+    timed_runs: dict[str, Any] = {}  # kind -> the result of the timed setting
 
     def search(kind: str, values: tuple[float, ...], make: Callable[[float], dict[str, Any]], label: Callable[[float], str],
                try_all: bool) -> dict[str, Any]:
@@ -352,6 +355,7 @@ def bench_b1(model: Any, t_end: float, output_dt: float | None, repeat: int, say
                     "reason": f"no candidate kept |balance error| <= {BALANCE_LIMIT:g}"}
         v, opts, w, r = chosen
         timing = _timed(lambda: cs.simulate(model, **opts), repeat, first=(w, r))
+        timed_runs[kind] = timing.last
         res = {"median_s": timing.median_s, **_stats(timing.last), "samples_s": timing.samples, "options": opts, "tried": tried}
         if try_all and fastest is not None:
             res["fastest_passing"] = {"value": fastest["value"], "wall_s": fastest["wall_s"], "steps": fastest["steps"],
@@ -379,6 +383,11 @@ def bench_b1(model: Any, t_end: float, output_dt: float | None, repeat: int, say
         try_all=False,
     )
     rk4["dt_s"] = rk4.get("options", {}).get("dt")
+    if "dopri5" in timed_runs and "rk4" in timed_runs:
+        peak, energy = agreement(timed_runs["rk4"].summary, summary_as_reference(timed_runs["dopri5"].summary))
+        rk4["agreement_with_adaptive"] = {"peak_force": peak, "energy": energy}
+        say(f"  rk4 against dopri5: peak forces within {peak['max_rel_diff']:.2e}, energies within "
+            f"{energy['max_rel_diff_of_initial']:.2e} of the initial energy")
     out["adaptive"] = adaptive
     out["rk4"] = rk4
     return out
@@ -456,6 +465,13 @@ def agreement(summary: dict[str, Any], ref: dict[str, Any]) -> tuple[dict[str, A
         "within_limit": bool(worst_e <= AGREEMENT_LIMIT),
     }
     return peak, energy
+
+
+def summary_as_reference(summary: dict[str, Any]) -> dict[str, Any]:
+    """A couplersim summary in the form :func:`agreement` takes as the reference."""
+    keys = ("initial_energy_j", "final_kinetic_j", "absorbed_couplers_j", "absorbed_car_bodies_j", "friction_j")
+    energy = {("initial_j" if k == "initial_energy_j" else k): float(summary[k]) for k in keys}
+    return {"peak_force_n": {i["name"]: float(i["peak_force_n"]) for i in summary["interfaces"]}, "energy": energy}
 
 
 def bench_b2(root: Path, model: Any, t_end: float, rtol: float, atol: float, output_dt: float | None, repeat: int, say: Printer) -> dict[str, Any]:

@@ -35,6 +35,10 @@ def test_quick_bench_writes_the_json(tmp_path: Path, capsys: pytest.CaptureFixtu
         assert abs(case["balance_error"]) <= 1e-4
     assert d["B1"]["adaptive"]["rtol"] in bench.DOPRI5_RTOLS
     assert d["B1"]["rk4"]["dt_s"] in bench.RK4_DTS
+    # RK4's result next to the adaptive one: the same physics
+    agr = d["B1"]["rk4"]["agreement_with_adaptive"]
+    assert agr["peak_force"]["max_rel_diff"] < 5e-3, agr["peak_force"]
+    assert agr["energy"]["max_rel_diff_of_initial"] < 5e-3, agr["energy"]
 
     b2 = d["B2"]
     if b2.get("available"):

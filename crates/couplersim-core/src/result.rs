@@ -153,10 +153,33 @@ pub(crate) struct Recorder {
 
 impl Recorder {
     pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64) -> Recorder {
+        // room for every sample on a fixed output grid (no regrowth of the big series)
+        let samples = o.output_dt.map_or(0, |dt| ((o.t_end / dt).ceil() as usize).saturating_add(2).min(1 << 24));
+        let (n, ni, nl) = (m.cars.len(), m.interfaces.len(), m.leaves.len());
+        let series = |width: usize| Vec::with_capacity(samples.saturating_mul(width));
         let out = SimResult {
             car_names: m.cars.iter().map(|c| c.name.clone()).collect(),
             iface_names: m.interfaces.iter().map(|i| i.name.clone()).collect(),
             elem_names: m.leaves.iter().map(|l| l.name.clone()).collect(),
+            time: series(1),
+            car_u: series(n),
+            car_v: series(n),
+            car_a: series(n),
+            car_friction: series(n),
+            iface_force: series(ni),
+            iface_defl: series(ni),
+            elem_defl: series(nl),
+            elem_force: series(nl),
+            elem_branch: series(nl),
+            elem_work: series(nl),
+            elem_stored: series(nl),
+            e_kinetic: series(1),
+            e_friction: series(1),
+            e_couplers: series(1),
+            e_car_bodies: series(1),
+            e_stored: series(1),
+            e_interfaces: series(1),
+            e_balance_error: series(1),
             ..Default::default()
         };
         Recorder {

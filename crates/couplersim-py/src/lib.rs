@@ -93,17 +93,24 @@ fn internal(p: Box<dyn std::any::Any + Send>) -> PyErr {
     CouplerSimError::new_err(format!("internal error: {} (please report this with the model file)", panic_message(p)))
 }
 
-fn f64_bytes(v: &[f64]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(v.len() * 8);
-    for x in v {
-        out.extend_from_slice(&x.to_le_bytes());
+/// Write `v` as little-endian f64 into `buf` (8 bytes each).
+fn write_f64_le(v: &[f64], buf: &mut [u8]) {
+    for (b, x) in buf.chunks_exact_mut(8).zip(v) {
+        b.copy_from_slice(&x.to_le_bytes());
     }
-    out
+}
+
+/// A series as little-endian f64 bytes, written straight into the Python object.
+fn f64_bytes<'py>(py: Python<'py>, v: &[f64]) -> PyResult<Bound<'py, PyBytes>> {
+    PyBytes::new_with(py, v.len() * 8, |buf| {
+        write_f64_le(v, buf);
+        Ok(())
+    })
 }
 
 fn result_to_dict<'py>(py: Python<'py>, r: &SimResult) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("time", PyBytes::new(py, &f64_bytes(&r.time)))?;
+    d.set_item("time", f64_bytes(py, &r.time)?)?;
     d.set_item("car_names", &r.car_names)?;
     d.set_item("iface_names", &r.iface_names)?;
     d.set_item("elem_names", &r.elem_names)?;
@@ -128,7 +135,7 @@ fn result_to_dict<'py>(py: Python<'py>, r: &SimResult) -> PyResult<Bound<'py, Py
         ("e_balance_error", &r.e_balance_error),
     ];
     for (k, v) in fields {
-        d.set_item(k, PyBytes::new(py, &f64_bytes(v)))?;
+        d.set_item(k, f64_bytes(py, v)?)?;
     }
     let js = |e: serde_json::Error| CouplerSimError::new_err(format!("internal error: cannot serialise the result: {e}"));
     d.set_item("summary_json", serde_json::to_string(&r.summary).map_err(js)?)?;
@@ -346,8 +353,9 @@ mod tests {
 
     #[test]
     fn buffers_are_little_endian_f64() {
-        let b = f64_bytes(&[1.0, -2.5]);
-        assert_eq!(b.len(), 16);
+        let mut b = [0u8; 16];
+        write_f64_le(&[1.0, -2.5], &mut b);
+        assert_eq!(f64::from_le_bytes(b[..8].try_into().unwrap()), 1.0);
         assert_eq!(f64::from_le_bytes(b[8..16].try_into().unwrap()), -2.5);
     }
 
