@@ -127,6 +127,9 @@ pub struct Prepared {
     p: f64,
     /// rubber: the branch for extension [0] and compression [1] from the committed state
     rub: [RubberPrep; 2],
+    /// rubber on a curve: the knots that bound the piece of it holding the committed state
+    /// ([`Element::prepare_frozen`])
+    piece: (u32, u32),
 }
 
 /// A rubber branch from the committed state, with the forces that the inverse law looks up.
@@ -529,6 +532,19 @@ impl Element {
         }
     }
 
+    /// [`Element::prepare`], with what the frozen law needs ([`Element::frozen_force`]) for the
+    /// kinks of `min_change`.
+    pub fn prepare_frozen(&self, c: &LeafState, min_change: f64) -> Prepared {
+        let mut p = self.prepare(c);
+        if let Element::Rubber(r) = self {
+            if let Some(FrozenRubber::Curve(curve)) = r.frozen_curve(c) {
+                let (lo, hi) = r.frozen_piece(curve, c, min_change);
+                p.piece = (lo as u32, hi as u32);
+            }
+        }
+        p
+    }
+
     /// [`Element::trial_with`] written into `s` (the evaluation's own slot, without a copy).
     pub fn trial_into(&self, c: &LeafState, d: f64, rate: f64, with_work: bool, s: &mut LeafState) {
         self.trial_prepared(c, &self.prepare(c), d, rate, with_work, s)
@@ -656,6 +672,37 @@ impl Element {
             Element::LinearDamper { .. } | Element::QuadraticDamper { .. } | Element::Hydraulic { .. } => {
                 unreachable!("rate elements are evaluated with rate_force")
             }
+        }
+    }
+
+    /// Force at deflection `d` of the law continued in the committed regime of `c`, for the
+    /// stage evaluations of a step (see [`Rubber::frozen_force`]; `k_c` from
+    /// [`Element::prepare_frozen`]); None where the element has no such continuation (its
+    /// ordinary law then serves, and a switch of it makes the solver take the step again up
+    /// to the switch).
+    #[inline]
+    pub fn frozen_force(&self, c: &LeafState, k_c: &Prepared, d: f64) -> Option<f64> {
+        match self {
+            Element::Rubber(r) => r.frozen_force(c, k_c.piece, d),
+            _ => None,
+        }
+    }
+
+    /// Inverse of [`Element::frozen_force`]: deflection at force `f` and the compliance there.
+    #[inline]
+    pub fn frozen_deflection(&self, c: &LeafState, k_c: &Prepared, f: f64) -> Option<(f64, f64)> {
+        match self {
+            Element::Rubber(r) => r.frozen_deflection(c, k_c.piece, f),
+            _ => None,
+        }
+    }
+
+    /// Does the element continue the committed regime of `c` in [`Element::frozen_force`]?
+    #[inline]
+    pub fn can_freeze(&self, c: &LeafState) -> bool {
+        match self {
+            Element::Rubber(r) => r.frozen_curve(c).is_some(),
+            _ => false,
         }
     }
 
@@ -1001,6 +1048,14 @@ fn first_line_crossing(y: &Table, p0: f64, d: f64, k: f64) -> Option<f64> {
 /// states). Since `compile` requires K_eq to be at least as steep as every curve segment, this
 /// equals clamping the neutral line between the two curves; the switch point makes the state
 /// explicit and keeps a tie (K_eq equal to a segment's slope) on the curve.
+/// A rubber's committed regime as [`Rubber::frozen_force`] continues it.
+enum FrozenRubber<'a> {
+    /// the neutral line, the solid block or the tension spring: f = f0 + k·(d − d0)
+    Line { d0: f64, f0: f64, k: f64 },
+    /// the loading or the unloading curve
+    Curve(&'a Table),
+}
+
 #[derive(Debug, Clone, Copy, Default)]
 struct RubberPath {
     dir: i8,
@@ -1093,6 +1148,77 @@ impl Rubber {
                 (n, branch::NEUTRAL)
             }
         }
+    }
+
+    /// The committed regime of `c` as a straight line f = f0 + k·(d − d0) or, on a curve, that
+    /// curve: None for a state without a regime to continue (the initial one).
+    #[inline]
+    fn frozen_curve(&self, c: &LeafState) -> Option<FrozenRubber<'_>> {
+        let (_, fh) = self.hys_committed(c);
+        match c.branch {
+            branch::NEUTRAL => Some(FrozenRubber::Line { d0: c.a_d, f0: c.a_f, k: self.k_eq }),
+            branch::SOLID => Some(FrozenRubber::Line { d0: self.stroke, f0: fh, k: self.k_solid }),
+            branch::TENSION => Some(FrozenRubber::Line { d0: 0.0, f0: fh, k: self.k_t }),
+            branch::LOADING => Some(FrozenRubber::Curve(&self.load)),
+            branch::UNLOADING => Some(FrozenRubber::Curve(&self.unload)),
+            _ => None,
+        }
+    }
+
+    /// The piece of `curve` that holds the committed deflection, between the knots that bend it
+    /// by more than `min_change` (their indices).
+    fn frozen_piece(&self, curve: &Table, c: &LeafState, min_change: f64) -> (usize, usize) {
+        let n = self.bend.len();
+        let s = curve.seg(c.d.clamp(0.0, self.stroke));
+        let lo = (1..=s).rev().find(|&i| self.bend[i] > min_change).unwrap_or(0);
+        let hi = (s + 1..n - 1).find(|&i| self.bend[i] > min_change).unwrap_or(n - 1);
+        (lo, hi)
+    }
+
+    /// The law continued in the committed regime of `c`: its branch, the piece of curve between
+    /// two kinks (`piece`, from [`Rubber::frozen_piece`]) and the side of the stroke's ends
+    /// that `c` is on, each extended as a straight line beyond its ends. Equal to
+    /// [`Element::trial`]'s force as long as the trial stays in that regime, and smooth
+    /// through a switch out of it: the integrator's stages use it, so that the step's
+    /// interpolant stays accurate up to the switch and the state there can be taken from it.
+    fn frozen_force(&self, c: &LeafState, piece: (u32, u32), d: f64) -> Option<f64> {
+        Some(match self.frozen_curve(c)? {
+            FrozenRubber::Line { d0, f0, k } => f0 + k * (d - d0),
+            FrozenRubber::Curve(curve) => {
+                let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+                let xs = curve.xs();
+                let (a, b) = (xs[lo], xs[hi]);
+                if d < a {
+                    curve.eval(a) + curve.seg_slope(lo) * (d - a)
+                } else if d > b {
+                    curve.eval(b) + curve.seg_slope(hi - 1) * (d - b)
+                } else {
+                    curve.eval(d)
+                }
+            }
+        })
+    }
+
+    /// Inverse of [`Rubber::frozen_force`] and its compliance.
+    fn frozen_deflection(&self, c: &LeafState, piece: (u32, u32), f: f64) -> Option<(f64, f64)> {
+        let line = |d0: f64, f0: f64, k: f64| if k > 0.0 { (d0 + (f - f0) / k, 1.0 / k) } else { (d0, f64::INFINITY) };
+        Some(match self.frozen_curve(c)? {
+            FrozenRubber::Line { d0, f0, k } => line(d0, f0, k),
+            FrozenRubber::Curve(curve) => {
+                let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+                let xs = curve.xs();
+                let (fa, fb) = (curve.eval(xs[lo]), curve.eval(xs[hi]));
+                if f < fa {
+                    line(xs[lo], fa, curve.seg_slope(lo))
+                } else if f > fb {
+                    line(xs[hi], fb, curve.seg_slope(hi - 1))
+                } else {
+                    let d = curve.inverse(f).clamp(xs[lo], xs[hi]);
+                    let k = curve.slope(d);
+                    (d, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
+                }
+            }
+        })
     }
 
     /// Committed deflection and force of the hysteretic part (the rubber itself, without the

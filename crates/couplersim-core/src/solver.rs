@@ -149,6 +149,17 @@ const A: [[f64; 6]; 7] = [
 const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
 const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+// coefficients of the fourth-order continuous extension of the pair (Hairer, Nørsett and
+// Wanner, Solving ODEs I, sec. II.6; the DOPRI5 code's dense output)
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
 
 /// Work arrays of the integrator (allocated once per run).
 struct Stepper {
@@ -160,6 +171,12 @@ struct Stepper {
     stage: Scratch,
     end: Scratch,
     rhs_evals: u64,
+    /// whether the stages use the frozen laws (with event location)
+    freeze: bool,
+    /// the derivative at the step's end under the frozen laws
+    f_frozen: Vec<f64>,
+    /// whether `f_frozen` is that of the last step (else the interpolant uses `f_new`)
+    frozen_end: bool,
 }
 
 impl Stepper {
@@ -167,21 +184,22 @@ impl Stepper {
     /// and the end-of-step trial states in `end`; returns the scaled error norm (0 for RK4).
     fn step(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], f0: &[f64], h: f64) -> Result<f64> {
         let n = y.len();
+        self.frozen_end = false;
         match o.method {
             Method::Rk4 => {
                 let half = 0.5 * h;
                 for i in 0..n {
                     self.ytmp[i] = y[i] + half * f0[i];
                 }
-                rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[1], &mut self.stage, false)?;
+                rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[1], &mut self.stage, false, self.freeze)?;
                 for i in 0..n {
                     self.ytmp[i] = y[i] + half * self.k[1][i];
                 }
-                rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[2], &mut self.stage, false)?;
+                rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[2], &mut self.stage, false, self.freeze)?;
                 for i in 0..n {
                     self.ytmp[i] = y[i] + h * self.k[2][i];
                 }
-                rhs_with(m, lay, hist, t + h, &self.ytmp, &mut self.k[3], &mut self.stage, false)?;
+                rhs_with(m, lay, hist, t + h, &self.ytmp, &mut self.k[3], &mut self.stage, false, self.freeze)?;
                 for i in 0..n {
                     self.y_new[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
                 }
@@ -201,7 +219,7 @@ impl Stepper {
                     }
                     if s < 6 {
                         let (_, rest) = self.k.split_at_mut(s);
-                        rhs_with(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage, false)?;
+                        rhs_with(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage, false, self.freeze)?;
                     } else {
                         // stage 7 is f at the 5th-order solution (FSAL): it is also the end evaluation
                         self.y_new.copy_from_slice(&self.ytmp);
@@ -209,26 +227,73 @@ impl Stepper {
                     }
                 }
                 self.rhs_evals += 6;
-                let mut sum = 0.0;
-                for i in 0..n {
-                    let mut e = 0.0;
-                    for s in 0..6 {
-                        e += (B5[s] - B4[s]) * self.k[s][i];
-                    }
-                    e += (B5[6] - B4[6]) * self.f_new[i];
-                    e *= h;
-                    self.err[i] = e;
-                    let scale = if i < lay.w_rate {
-                        o.atol + o.rtol * y[i].abs().max(self.y_new[i].abs())
-                    } else {
-                        o.rtol * (e_scale + y[i].abs().max(self.y_new[i].abs()))
-                    };
-                    let r = e / scale;
-                    sum += r * r;
-                }
-                Ok((sum / n as f64).sqrt())
+                Ok(self.error_norm(lay, o, e_scale, y, h, false))
             }
         }
+    }
+
+    /// Scaled error norm of the last Dormand–Prince step of size h from y, with the end
+    /// derivative of the frozen laws or of the ordinary ones.
+    fn error_norm(&mut self, lay: &Layout, o: &Options, e_scale: f64, y: &[f64], h: f64, frozen: bool) -> f64 {
+        let n = y.len();
+        let f_end = if frozen { &self.f_frozen } else { &self.f_new };
+        let mut sum = 0.0;
+        for i in 0..n {
+            let mut e = 0.0;
+            for s in 0..6 {
+                e += (B5[s] - B4[s]) * self.k[s][i];
+            }
+            e += (B5[6] - B4[6]) * f_end[i];
+            e *= h;
+            self.err[i] = e;
+            let scale = if i < lay.w_rate {
+                o.atol + o.rtol * y[i].abs().max(self.y_new[i].abs())
+            } else {
+                o.rtol * (e_scale + y[i].abs().max(self.y_new[i].abs()))
+            };
+            let r = e / scale;
+            sum += r * r;
+        }
+        (sum / n as f64).sqrt()
+    }
+
+    /// After a step whose end is in another regime: the end derivative under the frozen laws,
+    /// which the stages followed (the ordinary one has switched), for the interpolant and the
+    /// error estimate. Returns the error norm (0 for RK4).
+    #[allow(clippy::too_many_arguments)]
+    fn freeze_end(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], h: f64) -> Result<f64> {
+        rhs_with(m, lay, hist, t + h, &self.y_new, &mut self.f_frozen, &mut self.stage, false, self.freeze)?;
+        self.rhs_evals += 1;
+        self.frozen_end = true;
+        Ok(match o.method {
+            Method::Rk4 => 0.0,
+            Method::Dopri5 => self.error_norm(lay, o, e_scale, y, h, true),
+        })
+    }
+
+    /// The state at θ ∈ [0, 1] of the last step (size h from y, f0) into `ytmp`: the
+    /// Dormand–Prince continuous extension (fourth order) after [`Stepper::freeze_end`], else
+    /// the cubic Hermite interpolant of the step's ends.
+    fn interpolate(&mut self, method: Method, th: f64, h: f64, y: &[f64], f0: &[f64]) {
+        if !self.frozen_end {
+            return hermite(th, h, y, f0, &self.y_new, &self.f_new, &mut self.ytmp);
+        }
+        match method {
+            Method::Rk4 => hermite(th, h, y, f0, &self.y_new, &self.f_frozen, &mut self.ytmp),
+            Method::Dopri5 => dense_output(th, h, y, &self.y_new, &self.k, &self.f_frozen, &mut self.ytmp),
+        }
+    }
+}
+
+/// The Dormand–Prince continuous extension at θ ∈ [0, 1] of a step of size h from y0 to y1
+/// with stages k[0..6] and k7 = f(t + h, y1).
+pub(crate) fn dense_output(th: f64, h: f64, y0: &[f64], y1: &[f64], k: &[Vec<f64>], k7: &[f64], out: &mut [f64]) {
+    for i in 0..y0.len() {
+        let dy = y1[i] - y0[i];
+        let b = h * k[0][i] - dy;
+        let c = dy - h * k7[i] - b;
+        let d = h * (D[0] * k[0][i] + D[2] * k[2][i] + D[3] * k[3][i] + D[4] * k[4][i] + D[5] * k[5][i] + D[6] * k7[i]);
+        out[i] = y0[i] + th * (dy + (1.0 - th) * (b + th * (c + (1.0 - th) * d)));
     }
 }
 
@@ -297,14 +362,15 @@ const CLOSE: f64 = 0.25;
 const ROUNDS_TO_HALVE: usize = 4;
 
 /// Locate the first regime switch of a step of size hs from (t, y, f0) that ended in another
-/// regime (its end in `st`), on the step's cubic Hermite interpolant, to within `width`.
+/// regime (its end in `st`), on the step's interpolant ([`Stepper::interpolate`]), to within
+/// `width`.
 /// Returns the end of the final bracket: the switch has happened there, not `width` before.
 /// Each probe evaluates only the watched interfaces. A probe goes to the predicted switch;
 /// once two predictions in a row agree to within `width`, two probes just past and just before
 /// it close the bracket (to [`CLOSE`] · `width`). A bracket that [`ROUNDS_TO_HALVE`] rounds have not halved is
 /// bisected.
 #[allow(clippy::too_many_arguments)]
-fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<f64> {
+fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, method: Method, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<f64> {
     let mut lo = BracketEnd::of(0.0, w, lay, &hist.leaves, y);
     let mut hi = BracketEnd::of(hs, w, lay, &st.end.leaves, &st.y_new);
     // bracket widths before the last rounds
@@ -333,7 +399,7 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
             }
             // kept inside the bracket
             let x = x.clamp(lo.at + 0.01 * width, hi.at - 0.01 * width);
-            hermite(x / hs, hs, y, f0, &st.y_new, &st.f_new, &mut st.ytmp);
+            st.interpolate(method, x / hs, hs, y, f0);
             let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, w)?;
             let end = BracketEnd::of(x, w, lay, &st.stage.leaves, &st.ytmp);
             if changed {
@@ -357,14 +423,19 @@ fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old:
     for (i, iface) in m.interfaces.iter().enumerate() {
         // Where a massless chain jumps (a plateau that flowed, a bolt that broke) or, at a
         // settle, re-equilibrates at once, the elements' own paths miss what the chain released;
-        // the member that yielded dissipates it.
-        let taker = end.jump[i].or_else(|| {
-            if !settle {
-                return None;
-            }
-            let flow = |l: &usize| end.leaves[*l].p - hist.leaves[*l].p;
-            iface.leaves.iter().copied().filter(|l| flow(l) > 0.0).max_by(|a, b| flow(a).total_cmp(&flow(b)))
-        });
+        // the member that yielded dissipates it: the one the solve found at the jump, else at a
+        // settle the one that flowed most, else one whose law jumped (broke or triggered).
+        let flow = |l: &usize| end.leaves[*l].p - hist.leaves[*l].p;
+        // a member that broke or triggered (over this step; at a settle, at any time before)
+        // has a law that jumps: it takes what the chain releases when the solve found no jump
+        // (the step's end already beyond it) and, at a settle, no member flowed
+        let broke = |l: &usize| {
+            let f = end.leaves[*l].flags & (flag::BROKEN | flag::TRIGGERED);
+            f != 0 && (settle || f & !hist.leaves[*l].flags != 0)
+        };
+        let taker = end.jump[i]
+            .or_else(|| if settle { iface.leaves.iter().copied().filter(|l| flow(l) > 0.0).max_by(|a, b| flow(a).total_cmp(&flow(b))) } else { None })
+            .or_else(|| iface.leaves.iter().copied().find(broke));
         if let Some(jl) = taker {
             let w_if = y_new[lay.w_iface + i] - y_old[lay.w_iface + i];
             let mut w_el = 0.0;
@@ -479,7 +550,8 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
     for (j, c) in m.cars.iter().enumerate() {
         y[lay.v + j] = c.v0;
     }
-    let mut hist = History::initial(m);
+    // the frozen laws' pieces of curve end at the kinks that steps land on
+    let mut hist = History::initial(m, o.kinks().unwrap_or(f64::INFINITY));
     for (j, c) in m.cars.iter().enumerate() {
         if c.friction.is_some() && c.v0 != 0.0 {
             hist.modes[j] = Mode::Slip(if c.v0 > 0.0 { 1 } else { -1 });
@@ -496,6 +568,9 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         stage: Scratch::new(m),
         end: Scratch::new(m),
         rhs_evals: 0,
+        freeze: o.locate_events,
+        f_frozen: vec![0.0; n],
+        frozen_end: false,
     };
     let mut f0 = vec![0.0; n];
     // the state at t = 0 defines the initial regimes
@@ -532,7 +607,18 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             hs = t_end - t;
         }
         attempts += 1;
-        let err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
+        let mut err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
+        // a switch to locate, and whether the state there can come from the step's interpolant:
+        // when every element that switched followed its frozen law through the stages (which
+        // keeps the interpolant accurate up to the switch) and no car changed its friction
+        // regime; else the step is taken again up to the switch
+        let switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
+            .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
+        let from_interpolant = st.freeze
+            && switch.as_ref().is_some_and(|w| w.cars.is_empty() && w.leaves.iter().all(|&l| m.leaves[l].element.can_freeze(&hist.leaves[l])));
+        if from_interpolant {
+            err = st.freeze_end(m, &lay, &hist, o, e_scale, t, &y, hs)?;
+        }
         if o.method == Method::Dopri5 {
             if !(err <= 1.0) {
                 stats.rejected += 1;
@@ -547,19 +633,25 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
-        if o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()) {
+        if let Some(watch) = switch {
             // locate the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
-            // step's cubic Hermite interpolant, then take one real step to there.
+            // step's interpolant, and end the step there
             let width = o.event_tol.max(1e-4 * hs);
-            let watch = Watch::of(m, &hist, &st.end, o.kinks());
-            let hi = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
-            // the real step lands a little past the interpolant's switch; should the switch not
-            // show yet, the step is accepted as it is and the next one finds it at once. A step
-            // that already ends there needs no second try.
+            let hi = locate_switch(m, &lay, &hist, &watch, o.method, t, hs, width, &y, &f0, &mut st)?;
+            // the step ends a little past the interpolant's switch; should the switch not show
+            // there yet, the step is accepted as it is and the next one finds it at once. A
+            // step that already ends there is kept.
             let end = (hi + width).min(hs);
             if end < hs {
-                st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, end)?;
-                stats.event_steps += 1;
+                if from_interpolant {
+                    st.interpolate(o.method, end / hs, hs, &y, &f0);
+                    std::mem::swap(&mut st.y_new, &mut st.ytmp);
+                    rhs(m, &lay, &hist, t + end, &st.y_new, &mut st.f_new, &mut st.end)?;
+                    st.rhs_evals += 1;
+                } else {
+                    st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, end)?;
+                    stats.event_steps += 1;
+                }
             }
             hs = end;
             located = true;
@@ -589,7 +681,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             let only = switched.as_ref().map(|w| w.ifaces.as_slice());
             f0.copy_from_slice(&st.f_new);
             for _ in 0..4 {
-                rhs_part(m, &lay, &hist, t, &y, &mut f0, &mut st.end, true, only)?;
+                rhs_part(m, &lay, &hist, t, &y, &mut f0, &mut st.end, true, only, false)?;
                 let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end, o.kinks()) || forces_moved(&hist, &st.end);
                 if !moved {
                     break;
@@ -614,4 +706,42 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
     stats.rhs_evaluations = st.rhs_evals + rec.rhs_evals;
     stats.wall_time_s = start.elapsed().as_secs_f64();
     Ok(rec.finish(m, o, stats, events, hist))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One Dormand–Prince step of y' = y from y0 = 1: (y1, stages, k7).
+    fn dp_step(h: f64) -> (f64, Vec<Vec<f64>>, f64) {
+        let mut k = vec![vec![0.0]; 6];
+        k[0][0] = 1.0;
+        for s in 1..6 {
+            let y = 1.0 + h * (0..s).map(|j| A[s][j] * k[j][0]).sum::<f64>();
+            k[s][0] = y;
+        }
+        let y1 = 1.0 + h * (0..6).map(|j| B5[j] * k[j][0]).sum::<f64>();
+        (y1, k, y1)
+    }
+
+    #[test]
+    fn dense_output_is_fourth_order() {
+        let err = |h: f64| {
+            let (y1, k, k7) = dp_step(h);
+            let mut out = [0.0];
+            dense_output(0.4, h, &[1.0], &[y1], &k, &[k7], &mut out);
+            (out[0] - (0.4 * h).exp()).abs()
+        };
+        let (e1, e2) = (err(0.2), err(0.1));
+        assert!(e1 < 1e-7, "{e1}");
+        // local error O(h^5): halving h divides it by about 32
+        assert!(e1 / e2 > 20.0, "{e1} {e2}");
+        // the ends are the step's own
+        let (y1, k, k7) = dp_step(0.1);
+        let mut out = [0.0];
+        dense_output(1.0, 0.1, &[1.0], &[y1], &k, &[k7], &mut out);
+        assert_eq!(out[0], y1);
+        dense_output(0.0, 0.1, &[1.0], &[y1], &k, &[k7], &mut out);
+        assert_eq!(out[0], 1.0);
+    }
 }

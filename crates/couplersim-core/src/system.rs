@@ -65,16 +65,19 @@ pub struct History {
     pub node_force: Vec<f64>,
     pub series: Vec<SeriesMemo>,
     pub modes: Vec<Mode>,
-    /// per leaf: what its law needs from the committed state (Element::prepare), looked up
-    /// once per commit instead of in every trial and inverse of the series solves
+    /// per leaf: what its law needs from the committed state (Element::prepare_frozen), looked
+    /// up once per commit instead of in every trial and inverse of the series solves
     pub prep: Vec<Prepared>,
+    /// the kinks of the frozen laws (see [`crate::element::Element::prepare_frozen`])
+    pub kink_min_change: f64,
 }
 
 impl History {
-    pub fn initial(m: &Model) -> History {
+    pub fn initial(m: &Model, kink_min_change: f64) -> History {
         let leaves = vec![LeafState::default(); m.leaves.len()];
         History {
-            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare(c)).collect(),
+            kink_min_change,
+            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare_frozen(c, kink_min_change)).collect(),
             leaves,
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
@@ -87,7 +90,7 @@ impl History {
         for (l, leaf) in m.leaves.iter().enumerate() {
             // unchanged committed state (bit for bit): its constants stay
             if !same_bits(&self.leaves[l], &end.leaves[l]) {
-                self.prep[l] = leaf.element.prepare(&end.leaves[l]);
+                self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change);
             }
         }
         self.leaves.copy_from_slice(&end.leaves);
@@ -147,9 +150,33 @@ struct Eval<'a> {
     iface: usize,
     /// compute element work too (end-of-step and output evaluations; stages do without)
     with_work: bool,
+    /// the integrator's stages: the elements that can continue their committed regime do so
+    /// ([`crate::element::Element::frozen_force`])
+    frozen: bool,
 }
 
 impl<'a> Eval<'a> {
+    /// The frozen law of leaf `l` at (d, rate), writing its trial state; None when not frozen.
+    #[inline(always)]
+    fn frozen_trial(&mut self, l: usize, d: f64, rate: f64) -> Option<f64> {
+        if !self.frozen {
+            return None;
+        }
+        let c = &self.h.leaves[l];
+        let f = self.m.leaves[l].element.frozen_force(c, &self.h.prep[l], d)?;
+        self.out.leaves[l] = LeafState { d, f, rate, max_d: c.max_d.max(d), ..*c };
+        Some(f)
+    }
+
+    /// Inverse of the frozen law of leaf `l`; None when not frozen.
+    #[inline(always)]
+    fn frozen_inverse(&self, l: usize, f: f64) -> Option<(f64, f64)> {
+        if !self.frozen {
+            return None;
+        }
+        self.m.leaves[l].element.frozen_deflection(&self.h.leaves[l], &self.h.prep[l], f)
+    }
+
     fn fail(&self) -> SimError {
         SimError::NoConvergence { time_s: self.t, location: format!("interface '{}'", self.m.interfaces[self.iface].name) }
     }
@@ -161,6 +188,10 @@ impl<'a> Eval<'a> {
         if let Node::Leaf(l) = &self.m.nodes[n] {
             let (l, leaf) = (*l, &self.m.leaves[*l]);
             if leaf.work_index.is_none() {
+                if let Some(f) = self.frozen_trial(l, d, rate) {
+                    self.out.node_force[n] = f;
+                    return Ok(f);
+                }
                 let st = &mut self.out.leaves[l];
                 leaf.element.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate, self.with_work, st);
                 if st.f.is_finite() {
@@ -184,6 +215,8 @@ impl<'a> Eval<'a> {
                     let c = &self.h.leaves[l];
                     self.out.leaves[l] = LeafState { d, f, rate, branch: br, flags: c.flags | fl, max_d: c.max_d.max(d), ..*c };
                     self.dw[q] = f * rate;
+                    f
+                } else if let Some(f) = self.frozen_trial(l, d, rate) {
                     f
                 } else {
                     let st = &mut self.out.leaves[l];
@@ -239,6 +272,9 @@ impl<'a> Eval<'a> {
     fn deflection_fast(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         if let Node::Leaf(l) = &self.m.nodes[n] {
             let l = *l;
+            if let Some(r) = self.frozen_inverse(l, f) {
+                return Ok(r);
+            }
             return Ok(self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f));
         }
         self.deflection(n, f)
@@ -247,7 +283,7 @@ impl<'a> Eval<'a> {
     /// Generalised inverse of a static node: deflection at force f and its compliance.
     fn deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         match &self.m.nodes[n] {
-            Node::Leaf(l) => Ok(self.m.leaves[*l].element.deflection_prepared(&self.h.leaves[*l], &self.h.prep[*l], f)),
+            Node::Leaf(l) => Ok(self.frozen_inverse(*l, f).unwrap_or_else(|| self.m.leaves[*l].element.deflection_prepared(&self.h.leaves[*l], &self.h.prep[*l], f))),
             Node::Series { statics, .. } => {
                 let (mut d, mut c) = (0.0, 0.0);
                 for &k in statics.iter() {
@@ -478,7 +514,7 @@ pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, frozen: false };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
     }
     for &l in &w.leaves {
@@ -498,19 +534,32 @@ pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy
 /// Evaluate dy = f(t, y) from the committed history `h`, writing trial states (with the
 /// elements' work) to `out`.
 pub fn rhs(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch) -> Result<()> {
-    rhs_with(m, lay, h, t, y, dy, out, true)
+    rhs_with(m, lay, h, t, y, dy, out, true, false)
 }
 
-/// [`rhs`] for the integrator's stages: `with_work = false` skips the elements' work.
+/// [`rhs`] for the integrator's stages: `with_work = false` skips the elements' work;
+/// `frozen` has the elements that can continue their committed regime do so
+/// ([`crate::element::Element::frozen_force`]).
 #[allow(clippy::too_many_arguments)]
-pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, with_work: bool) -> Result<()> {
-    rhs_part(m, lay, h, t, y, dy, out, with_work, None)
+pub fn rhs_with(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, with_work: bool, frozen: bool) -> Result<()> {
+    rhs_part(m, lay, h, t, y, dy, out, with_work, None, frozen)
 }
 
 /// [`rhs_with`], evaluating only the interfaces in `only` (all when None): the others keep what
 /// `out` and `dy` hold, which must be an evaluation at the same y. The cars are always done.
 #[allow(clippy::too_many_arguments)]
-pub fn rhs_part(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, with_work: bool, only: Option<&[usize]>) -> Result<()> {
+pub fn rhs_part(
+    m: &Model,
+    lay: &Layout,
+    h: &History,
+    t: f64,
+    y: &[f64],
+    dy: &mut [f64],
+    out: &mut Scratch,
+    with_work: bool,
+    only: Option<&[usize]>,
+    frozen: bool,
+) -> Result<()> {
     let n = lay.n_cars;
     for x in out.car_accel.iter_mut() {
         *x = 0.0;
@@ -529,7 +578,7 @@ pub fn rhs_part(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mu
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let d = ur - uf;
         let rate = vr - vf;
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work, frozen };
         let f = ev.force(iface.root, d, rate)?;
         out.iface_force[i] = f;
         out.iface_defl[i] = d;

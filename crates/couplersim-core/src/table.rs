@@ -142,6 +142,12 @@ impl Table {
         self.y[i] + (x - self.x[i]) * self.k[i]
     }
 
+    /// Slope of segment i.
+    #[inline]
+    pub fn seg_slope(&self, i: usize) -> f64 {
+        self.k[i]
+    }
+
     #[inline]
     pub fn slope(&self, x: f64) -> f64 {
         self.k[self.seg(x)]

@@ -146,3 +146,50 @@ fn bolt_breaking_under_large_force_takes_the_jump_itself() {
         assert!(s.cars[0].final_speed_mps > 0.0);
     }
 }
+
+/// A bolt with free travel breaking in a chain of elastic members and a parallel crush
+/// element: what the chain held is dissipated at the fracture, also when the chain settles only
+/// after the step (the solve at the step's end already past the jump): the balance closes for
+/// every step sequence.
+#[test]
+fn bolt_fracture_releases_the_chain_energy_into_the_bolt() {
+    let body = |name: &str| el(name, ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05, 0.2], force: vec![0.0, 1.5e6, 1.7e6, 2e6] });
+    let spec = into_wall(
+        40_000.0,
+        3.0,
+        NodeSpec::Series(vec![
+            body("front_body"),
+            NodeSpec::Parallel(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("crush", ElementKind::Crush { force: 8e5, k: 1e9 })]),
+            el("bolt", ElementKind::ShearBolt { k: 1e9, shear_force: 1.2e6, free_travel: Some(0.03), k_end: 5e8 }),
+            body("rear_body"),
+        ]),
+    );
+    let mut all: Vec<Options> = [1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8].iter().map(|&r| dopri(r, 0.3)).collect();
+    all.extend([2e-4, 1e-4, 5e-5, 2e-5].iter().map(|&dt| rk4(dt, 0.3)));
+    for opts in all {
+        let r = run(&spec, &opts).unwrap();
+        assert!(r.events.iter().any(|e| e.kind == "bolt_fractured"));
+        let s = r.summary();
+        assert!(s.max_abs_balance_error < 1e-6, "{:?} rtol {}: balance {}", opts.method, opts.rtol, s.max_abs_balance_error);
+    }
+}
+
+/// The rubber's switches (knots, the turn, the neutral line meeting a curve) end a step on the
+/// step's own interpolant, the stages having followed the frozen laws: no step is taken twice,
+/// and the results are those of a fine fixed step.
+#[test]
+fn rubber_switches_end_steps_without_a_second_try() {
+    let spec = into_wall(20_000.0, 1.5, rubber("rubber"));
+    let fine = run(&spec, &rk4(1e-5, 0.4)).unwrap();
+    let fs = fine.summary();
+    for o in [dopri(1e-7, 0.4), rk4(2e-4, 0.4)] {
+        let r = run(&spec, &o).unwrap();
+        let s = r.summary();
+        assert!(r.stats.events_located >= 8, "{:?}: {} events", o.method, r.stats.events_located);
+        assert_eq!(r.stats.event_steps, 0, "{:?}: steps taken twice", o.method);
+        assert!(rel(s.interfaces[0].peak_force_n, fs.interfaces[0].peak_force_n) < 1e-5);
+        assert!(rel(s.elements[0].max_deflection_m, fs.elements[0].max_deflection_m) < 1e-5);
+        assert!(rel(s.final_kinetic_j, fs.final_kinetic_j) < 1e-5, "{} vs {}", s.final_kinetic_j, fs.final_kinetic_j);
+        assert!(s.max_abs_balance_error < 1e-7, "balance {}", s.max_abs_balance_error);
+    }
+}

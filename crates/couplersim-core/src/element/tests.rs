@@ -308,6 +308,46 @@ fn rubber_reversal_neutral_line_then_unloading_curve() {
     assert_close!(r.work - low.work, 671.875, 1e-12);
 }
 
+/// The frozen law continues the committed regime: equal to the trial force while the trial
+/// stays in it (branch and piece of curve), a straight line beyond, inverted by its inverse.
+#[test]
+fn rubber_frozen_law_continues_the_committed_regime() {
+    let e = rubber(1e8);
+    // loading to 30 mm, on the first segment (the knot at 40 mm bends the curves by 75 and 86 %)
+    let c = walk_to(&e, &v0(), 0.03, 3);
+    assert_eq!(c.branch, branch::LOADING);
+    let k_c = e.prepare_frozen(&c, 0.05);
+    for d in [0.031, 0.035, 0.0399] {
+        assert_close!(e.frozen_force(&c, &k_c, d).unwrap(), e.trial(&c, d, 1.0).f, 1e-14, 1e-9);
+    }
+    // past the kink and back below the committed point: the segment's line, where the trial
+    // follows the steeper segment and the neutral line
+    assert_close!(e.frozen_force(&c, &k_c, 0.05).unwrap(), 5e6 * 0.05, 1e-14, 1e-9);
+    assert!(e.trial(&c, 0.05, 1.0).f > 5e6 * 0.05 + 1e3);
+    assert_close!(e.frozen_force(&c, &k_c, 0.029).unwrap(), 5e6 * 0.029, 1e-14, 1e-9);
+    // a threshold above the knot's bend (86 %, the unloading curve's): the whole curve
+    let whole = e.prepare_frozen(&c, 0.9);
+    assert_close!(e.frozen_force(&c, &whole, 0.05).unwrap(), load_curve(0.05), 1e-14, 1e-9);
+    for d in [0.01, 0.035, 0.05, 0.09] {
+        let f = e.frozen_force(&c, &k_c, d).unwrap();
+        let (x, compliance) = e.frozen_deflection(&c, &k_c, f).unwrap();
+        assert_close!(x, d, 1e-12, 1e-15);
+        assert_close!(compliance, 1.0 / 5e6, 1e-12, 0.0);
+    }
+    // after the reversal: the neutral line, on both sides of the turning point
+    let r = walk(&e, &c, &[0.0295]);
+    assert_eq!(r.branch, branch::NEUTRAL);
+    let k_r = e.prepare_frozen(&r, 0.05);
+    assert_close!(e.frozen_force(&r, &k_r, 0.0293).unwrap(), e.trial(&r, 0.0293, -1.0).f, 1e-14, 1e-9);
+    assert_close!(e.frozen_force(&r, &k_r, 0.0305).unwrap(), 150e3 + 1e8 * 0.0005, 1e-12, 1e-6);
+    let (x, _) = e.frozen_deflection(&r, &k_r, 120e3).unwrap();
+    assert_close!(x, 0.0297, 1e-12, 1e-15);
+    // nothing to continue in the virgin state, and no frozen law for the other kinds
+    assert!(e.frozen_force(&v0(), &e.prepare_frozen(&v0(), 0.05), 0.01).is_none());
+    let b = body();
+    assert!(b.frozen_force(&v0(), &b.prepare_frozen(&v0(), 0.05), 0.01).is_none());
+}
+
 #[test]
 fn rubber_is_continuous_at_the_reversal() {
     // eq. (2) makes the force continuous from one curve to the other: a tiny reversal changes
