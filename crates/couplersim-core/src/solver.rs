@@ -171,7 +171,7 @@ struct Stepper {
     stage: Scratch,
     end: Scratch,
     rhs_evals: u64,
-    /// whether the stages use the frozen laws (with event location)
+    /// whether the stages use the frozen laws (Dormand–Prince with event location)
     freeze: bool,
     /// the derivative at the step's end under the frozen laws
     f_frozen: Vec<f64>,
@@ -257,30 +257,25 @@ impl Stepper {
         (sum / n as f64).sqrt()
     }
 
-    /// After a step whose end is in another regime: the end derivative under the frozen laws,
-    /// which the stages followed (the ordinary one has switched), for the interpolant and the
-    /// error estimate. Returns the error norm (0 for RK4).
+    /// After a Dormand–Prince step whose end is in another regime: the end derivative under
+    /// the frozen laws, which the stages followed (the ordinary one has switched), for the
+    /// interpolant and the error estimate. Returns the error norm.
     #[allow(clippy::too_many_arguments)]
     fn freeze_end(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], h: f64) -> Result<f64> {
         rhs_with(m, lay, hist, t + h, &self.y_new, &mut self.f_frozen, &mut self.stage, false, self.freeze)?;
         self.rhs_evals += 1;
         self.frozen_end = true;
-        Ok(match o.method {
-            Method::Rk4 => 0.0,
-            Method::Dopri5 => self.error_norm(lay, o, e_scale, y, h, true),
-        })
+        Ok(self.error_norm(lay, o, e_scale, y, h, true))
     }
 
     /// The state at θ ∈ [0, 1] of the last step (size h from y, f0) into `ytmp`: the
     /// Dormand–Prince continuous extension (fourth order) after [`Stepper::freeze_end`], else
     /// the cubic Hermite interpolant of the step's ends.
-    fn interpolate(&mut self, method: Method, th: f64, h: f64, y: &[f64], f0: &[f64]) {
-        if !self.frozen_end {
-            return hermite(th, h, y, f0, &self.y_new, &self.f_new, &mut self.ytmp);
-        }
-        match method {
-            Method::Rk4 => hermite(th, h, y, f0, &self.y_new, &self.f_frozen, &mut self.ytmp),
-            Method::Dopri5 => dense_output(th, h, y, &self.y_new, &self.k, &self.f_frozen, &mut self.ytmp),
+    fn interpolate(&mut self, th: f64, h: f64, y: &[f64], f0: &[f64]) {
+        if self.frozen_end {
+            dense_output(th, h, y, &self.y_new, &self.k, &self.f_frozen, &mut self.ytmp)
+        } else {
+            hermite(th, h, y, f0, &self.y_new, &self.f_new, &mut self.ytmp)
         }
     }
 }
@@ -370,7 +365,7 @@ const ROUNDS_TO_HALVE: usize = 4;
 /// it close the bracket (to [`CLOSE`] · `width`). A bracket that [`ROUNDS_TO_HALVE`] rounds have not halved is
 /// bisected.
 #[allow(clippy::too_many_arguments)]
-fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, method: Method, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<f64> {
+fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<f64> {
     let mut lo = BracketEnd::of(0.0, w, lay, &hist.leaves, y);
     let mut hi = BracketEnd::of(hs, w, lay, &st.end.leaves, &st.y_new);
     // bracket widths before the last rounds
@@ -399,7 +394,7 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, method: Met
             }
             // kept inside the bracket
             let x = x.clamp(lo.at + 0.01 * width, hi.at - 0.01 * width);
-            st.interpolate(method, x / hs, hs, y, f0);
+            st.interpolate(x / hs, hs, y, f0);
             let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, w)?;
             let end = BracketEnd::of(x, w, lay, &st.stage.leaves, &st.ytmp);
             if changed {
@@ -568,7 +563,9 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         stage: Scratch::new(m),
         end: Scratch::new(m),
         rhs_evals: 0,
-        freeze: o.locate_events,
+        // RK4 takes a step again up to a switch (see `from_interpolant`): frozen stages would
+        // not serve it
+        freeze: o.locate_events && o.method == Method::Dopri5,
         f_frozen: vec![0.0; n],
         frozen_end: false,
     };
@@ -609,9 +606,10 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         attempts += 1;
         let mut err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
         // a switch to locate, and whether the state there can come from the step's interpolant:
-        // when every element that switched followed its frozen law through the stages (which
-        // keeps the interpolant accurate up to the switch) and no car changed its friction
-        // regime; else the step is taken again up to the switch
+        // with Dormand–Prince (whose continuous extension is of the order of its steps; RK4's
+        // cubic ones are an order lower, and it takes the step again), when every element that
+        // switched followed its frozen law through the stages (which keeps the interpolant
+        // accurate up to the switch) and no car changed its friction regime
         let switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
             .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
         let from_interpolant = st.freeze
@@ -637,14 +635,14 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             // locate the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
             // step's interpolant, and end the step there
             let width = o.event_tol.max(1e-4 * hs);
-            let hi = locate_switch(m, &lay, &hist, &watch, o.method, t, hs, width, &y, &f0, &mut st)?;
+            let hi = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
             // the step ends a little past the interpolant's switch; should the switch not show
             // there yet, the step is accepted as it is and the next one finds it at once. A
             // step that already ends there is kept.
             let end = (hi + width).min(hs);
             if end < hs {
                 if from_interpolant {
-                    st.interpolate(o.method, end / hs, hs, &y, &f0);
+                    st.interpolate(end / hs, hs, &y, &f0);
                     std::mem::swap(&mut st.y_new, &mut st.ytmp);
                     rhs(m, &lay, &hist, t + end, &st.y_new, &mut st.f_new, &mut st.end)?;
                     st.rhs_evals += 1;
