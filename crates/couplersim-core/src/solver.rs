@@ -3,9 +3,13 @@
 //!
 //! Contract with the elements: every stage evaluation reads the committed history; only an
 //! accepted step commits the trial states computed at its end. When the discrete regime of any
-//! element or car (branch, reversal, trigger, fracture, stick/slip) differs at the end of a step,
-//! the switch is located on the step's interpolant and the step is taken again to end just past
-//! it, so the next step starts on the new branch.
+//! element or car (branch, reversal, trigger, fracture, stick/slip, with `locate_kinks` a kink
+//! of a curve) differs at the end of a step, the switch is located on the step's interpolant
+//! and the step ends just past it, so the next step starts on the new branch. Dormand–Prince
+//! stages use the elements' frozen laws (the committed regime continued smoothly, see
+//! [`crate::element::Element::frozen_force`]): when only such elements switched, the state
+//! there is the step's continuous extension; otherwise, and always with RK4, the step is taken
+//! again up to the switch.
 use crate::element::{flag, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
