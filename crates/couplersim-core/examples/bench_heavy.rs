@@ -42,13 +42,14 @@ fn main() {
         let s = r.summary();
         let st = &r.stats;
         println!(
-            "{label}: median {:.1} ms (min {:.1}) | steps {} rejected {} event_steps {} events {} rhs {} ({:.2} us/rhs) | \
+            "{label}: median {:.1} ms (min {:.1}) | steps {} rejected {} event_steps {} unfrozen {} events {} rhs {} ({:.2} us/rhs) | \
              couplers {:.3} kJ bodies {:.3} kJ friction {:.3} kJ final KE {:.3} kJ | balance {:.3e} max {:.3e}",
             med * 1e3,
             walls[0] * 1e3,
             st.steps,
             st.rejected,
             st.event_steps,
+            st.unfrozen_steps,
             st.events_located,
             st.rhs_evaluations,
             med * 1e6 / st.rhs_evaluations as f64,

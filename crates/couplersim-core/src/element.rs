@@ -130,6 +130,11 @@ pub struct Prepared {
     /// rubber on a curve: the knots that bound the piece of it holding the committed state
     /// ([`Element::prepare_frozen`])
     piece: (u32, u32),
+    /// rubber: the deflections over which the frozen law equals the ordinary one (widened by
+    /// the slack of [`Element::prepare_frozen`])
+    frozen_range: (f64, f64),
+    /// whether the element has a frozen law in this state ([`Element::can_freeze`])
+    freezable: bool,
 }
 
 /// A rubber branch from the committed state, with the forces that the inverse law looks up.
@@ -533,16 +538,33 @@ impl Element {
     }
 
     /// [`Element::prepare`], with what the frozen law needs ([`Element::frozen_force`]) for the
-    /// kinks of `min_change`.
-    pub fn prepare_frozen(&self, c: &LeafState, min_change: f64) -> Prepared {
+    /// kinks of `min_change`, and the deflections over which it equals the ordinary law,
+    /// widened by `slack` (m).
+    pub fn prepare_frozen(&self, c: &LeafState, min_change: f64, slack: f64) -> Prepared {
         let mut p = self.prepare(c);
         if let Element::Rubber(r) = self {
-            if let Some(FrozenRubber::Curve(curve)) = r.frozen_curve(c) {
-                let (lo, hi) = r.frozen_piece(curve, c, min_change);
-                p.piece = (lo as u32, hi as u32);
-            }
+            let (lo, hi) = r.frozen_range(c, &p, min_change);
+            p.frozen_range = (lo - slack, hi + slack);
+            p.freezable = match r.frozen_curve(c) {
+                Some(FrozenRubber::Curve(curve)) => {
+                    let (lo, hi) = r.frozen_piece(curve, c, min_change);
+                    p.piece = (lo as u32, hi as u32);
+                    // a flat stretch (a force held over a range of deflection) has no inverse
+                    // to continue: such a piece keeps the ordinary law
+                    (lo..hi).all(|i| curve.seg_slope(i) > 0.0)
+                }
+                Some(FrozenRubber::Line { .. }) => true,
+                None => false,
+            };
         }
         p
+    }
+
+    /// Is the frozen law at deflection `d` still the ordinary one (`k_c` from
+    /// [`Element::prepare_frozen`])? Where it is not, a stage has left the committed regime.
+    #[inline]
+    pub fn frozen_holds(&self, k_c: &Prepared, d: f64) -> bool {
+        k_c.frozen_range.0 <= d && d <= k_c.frozen_range.1
     }
 
     /// [`Element::trial_with`] written into `s` (the evaluation's own slot, without a copy).
@@ -683,7 +705,7 @@ impl Element {
     #[inline]
     pub fn frozen_force(&self, c: &LeafState, k_c: &Prepared, d: f64) -> Option<f64> {
         match self {
-            Element::Rubber(r) => r.frozen_force(c, k_c.piece, d),
+            Element::Rubber(r) if k_c.freezable => r.frozen_force(c, k_c.piece, d),
             _ => None,
         }
     }
@@ -692,18 +714,16 @@ impl Element {
     #[inline]
     pub fn frozen_deflection(&self, c: &LeafState, k_c: &Prepared, f: f64) -> Option<(f64, f64)> {
         match self {
-            Element::Rubber(r) => r.frozen_deflection(c, k_c.piece, f),
+            Element::Rubber(r) if k_c.freezable => r.frozen_deflection(c, k_c.piece, f),
             _ => None,
         }
     }
 
-    /// Does the element continue the committed regime of `c` in [`Element::frozen_force`]?
+    /// Does the element continue its committed regime in [`Element::frozen_force`] (`k_c` from
+    /// [`Element::prepare_frozen`])?
     #[inline]
-    pub fn can_freeze(&self, c: &LeafState) -> bool {
-        match self {
-            Element::Rubber(r) => r.frozen_curve(c).is_some(),
-            _ => false,
-        }
+    pub fn can_freeze(k_c: &Prepared) -> bool {
+        k_c.freezable
     }
 
     /// Generalised inverse of the trial law: the deflection at which the element carries force
@@ -1165,6 +1185,33 @@ impl Rubber {
         }
     }
 
+    /// The deflections over which [`Rubber::frozen_force`] equals the trial law from `c` (with
+    /// `k_c` its [`Element::prepare`]): on a curve, from the committed point along the curve's
+    /// direction to the end of its piece (turning back leaves the curve for the neutral line);
+    /// on the neutral line, between the curves it meets; against the solid block or in
+    /// tension, that side of the stroke's end. Empty (NaN) for a state without a frozen law.
+    fn frozen_range(&self, c: &LeafState, k_c: &Prepared, min_change: f64) -> (f64, f64) {
+        let hc = c.d.clamp(0.0, self.stroke);
+        match self.frozen_curve(c) {
+            Some(FrozenRubber::Curve(curve)) => {
+                let (lo, hi) = self.frozen_piece(curve, c, min_change);
+                let xs = curve.xs();
+                if c.branch == branch::LOADING {
+                    (hc, xs[hi].min(self.stroke))
+                } else {
+                    (xs[lo].max(0.0), hc)
+                }
+            }
+            Some(FrozenRubber::Line { .. }) => match c.branch {
+                branch::SOLID => (self.stroke, f64::INFINITY),
+                branch::TENSION => (f64::NEG_INFINITY, 0.0),
+                // the neutral line between the unloading curve below and the loading curve above
+                _ => (k_c.rub[0].path.hs.max(0.0), k_c.rub[1].path.hs.min(self.stroke)),
+            },
+            None => (f64::NAN, f64::NAN),
+        }
+    }
+
     /// The piece of `curve` that holds the committed deflection, between the knots that bend it
     /// by more than `min_change` (their indices).
     fn frozen_piece(&self, curve: &Table, c: &LeafState, min_change: f64) -> (usize, usize) {
@@ -1201,7 +1248,16 @@ impl Rubber {
 
     /// Inverse of [`Rubber::frozen_force`] and its compliance.
     fn frozen_deflection(&self, c: &LeafState, piece: (u32, u32), f: f64) -> Option<(f64, f64)> {
-        let line = |d0: f64, f0: f64, k: f64| if k > 0.0 { (d0 + (f - f0) / k, 1.0 / k) } else { (d0, f64::INFINITY) };
+        // a flat line reaches no other force: below or above it lies at minus or plus infinity
+        let line = |d0: f64, f0: f64, k: f64| {
+            if k > 0.0 {
+                (d0 + (f - f0) / k, 1.0 / k)
+            } else if f == f0 {
+                (d0, f64::INFINITY)
+            } else {
+                (if f < f0 { -BIG } else { BIG }, f64::INFINITY)
+            }
+        };
         Some(match self.frozen_curve(c)? {
             FrozenRubber::Line { d0, f0, k } => line(d0, f0, k),
             FrozenRubber::Curve(curve) => {

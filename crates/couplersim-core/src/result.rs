@@ -16,6 +16,10 @@ pub struct SolverStats {
     /// extra step attempts spent locating regime switches
     pub event_steps: u64,
     pub events_located: u64,
+    /// steps taken again with the ordinary laws: a stage had left a frozen element's regime
+    /// without a switch at the step's end
+    #[serde(default)]
+    pub unfrozen_steps: u64,
     pub rhs_evaluations: u64,
     pub wall_time_s: f64,
     pub dt_s: Option<f64>,
@@ -153,9 +157,11 @@ pub(crate) struct Recorder {
 
 impl Recorder {
     pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64) -> Recorder {
-        // room for every sample on a fixed output grid (no regrowth of the big series)
-        let samples = o.output_dt.map_or(0, |dt| ((o.t_end / dt).ceil() as usize).saturating_add(2).min(1 << 24));
+        // room for every sample on a fixed output grid (no regrowth of the big series), up to
+        // 256 MiB in all: a finer grid grows as it goes
         let (n, ni, nl) = (m.cars.len(), m.interfaces.len(), m.leaves.len());
+        let width = 1 + 4 * n + 2 * ni + 5 * nl + 7;
+        let samples = o.output_dt.map_or(0, |dt| ((o.t_end / dt).ceil() as usize).saturating_add(2).min((32 << 20) / width));
         let series = |width: usize| Vec::with_capacity(samples.saturating_mul(width));
         let out = SimResult {
             car_names: m.cars.iter().map(|c| c.name.clone()).collect(),

@@ -10,7 +10,7 @@
 //! [`crate::element::Element::frozen_force`]): when only such elements switched, the state
 //! there is the step's continuous extension; otherwise, and always with RK4, the step is taken
 //! again up to the switch.
-use crate::element::{flag, LeafState};
+use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{Event, Recorder, SimResult, SolverStats};
@@ -189,6 +189,10 @@ impl Stepper {
     fn step(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], f0: &[f64], h: f64) -> Result<f64> {
         let n = y.len();
         self.frozen_end = false;
+        if self.stage.any_left {
+            self.stage.left.fill(false);
+            self.stage.any_left = false;
+        }
         match o.method {
             Method::Rk4 => {
                 let half = 0.5 * h;
@@ -417,24 +421,42 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
 /// jumped what the chain released, log events, and settle the friction regimes (which may set
 /// a speed to zero). Returns whether the derivative at the new state must be re-evaluated.
 #[allow(clippy::too_many_arguments)]
-fn commit(m: &Model, lay: &Layout, hist: &mut History, end: &mut Scratch, y_old: &[f64], y_new: &mut [f64], t_new: f64, settle: bool, events: &mut Vec<Event>) -> bool {
+/// `fresh`: the members that broke or triggered at the last commit of a step, kept for the
+/// settles that follow it (a step's commit sets it).
+#[allow(clippy::too_many_arguments)]
+fn commit(
+    m: &Model,
+    lay: &Layout,
+    hist: &mut History,
+    end: &mut Scratch,
+    y_old: &[f64],
+    y_new: &mut [f64],
+    t_new: f64,
+    settle: bool,
+    fresh: &mut Vec<usize>,
+    events: &mut Vec<Event>,
+) -> bool {
+    if !settle {
+        fresh.clear();
+        let jumps = flag::BROKEN | flag::TRIGGERED;
+        fresh.extend((0..m.leaves.len()).filter(|&l| end.leaves[l].flags & jumps & !hist.leaves[l].flags != 0));
+    }
     let mut recompute = false;
     for (i, iface) in m.interfaces.iter().enumerate() {
         // Where a massless chain jumps (a plateau that flowed, a bolt that broke) or, at a
         // settle, re-equilibrates at once, the elements' own paths miss what the chain released;
-        // the member that yielded dissipates it: the one the solve found at the jump, else at a
-        // settle the one that flowed most, else one whose law jumped (broke or triggered).
+        // the member that yielded dissipates it: one whose law jumped over the step (it broke
+        // or triggered; the solve may have found the jump elsewhere, or none, its end already
+        // beyond it), else the one the solve found at the jump, else at a settle the one that
+        // flowed most.
         let flow = |l: &usize| end.leaves[*l].p - hist.leaves[*l].p;
-        // a member that broke or triggered (over this step; at a settle, at any time before)
-        // has a law that jumps: it takes what the chain releases when the solve found no jump
-        // (the step's end already beyond it) and, at a settle, no member flowed
-        let broke = |l: &usize| {
-            let f = end.leaves[*l].flags & (flag::BROKEN | flag::TRIGGERED);
-            f != 0 && (settle || f & !hist.leaves[*l].flags != 0)
-        };
-        let taker = end.jump[i]
-            .or_else(|| if settle { iface.leaves.iter().copied().filter(|l| flow(l) > 0.0).max_by(|a, b| flow(a).total_cmp(&flow(b))) } else { None })
-            .or_else(|| iface.leaves.iter().copied().find(broke));
+        let taker = iface
+            .leaves
+            .iter()
+            .copied()
+            .find(|l| fresh.contains(l))
+            .or(end.jump[i])
+            .or_else(|| if settle { iface.leaves.iter().copied().filter(|l| flow(l) > 0.0).max_by(|a, b| flow(a).total_cmp(&flow(b))) } else { None });
         if let Some(jl) = taker {
             let w_if = y_new[lay.w_iface + i] - y_old[lay.w_iface + i];
             let mut w_el = 0.0;
@@ -550,7 +572,8 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         y[lay.v + j] = c.v0;
     }
     // the frozen laws' pieces of curve end at the kinks that steps land on
-    let mut hist = History::initial(m, o.kinks().unwrap_or(f64::INFINITY));
+    // (and a frozen law holds while it stays within atol of the ordinary law's range)
+    let mut hist = History::initial(m, o.kinks().unwrap_or(f64::INFINITY), o.atol);
     for (j, c) in m.cars.iter().enumerate() {
         if c.friction.is_some() && c.v0 != 0.0 {
             hist.modes[j] = Mode::Slip(if c.v0 > 0.0 { 1 } else { -1 });
@@ -567,12 +590,15 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         stage: Scratch::new(m),
         end: Scratch::new(m),
         rhs_evals: 0,
-        // RK4 takes a step again up to a switch (see `from_interpolant`): frozen stages would
-        // not serve it
-        freeze: o.locate_events && o.method == Method::Dopri5,
+        freeze: false,
         f_frozen: vec![0.0; n],
         frozen_end: false,
     };
+    // RK4 takes a step again up to a switch (see `from_interpolant`): frozen stages would not
+    // serve it
+    let freeze = o.locate_events && o.method == Method::Dopri5;
+    // the members that broke or triggered at the last step's commit (see `commit`)
+    let mut fresh: Vec<usize> = Vec::new();
     let mut f0 = vec![0.0; n];
     // the state at t = 0 defines the initial regimes
     rhs(m, &lay, &hist, 0.0, &y, &mut f0, &mut st.end)?;
@@ -608,16 +634,27 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
             hs = t_end - t;
         }
         attempts += 1;
+        st.freeze = freeze;
         let mut err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
+        let mut switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
+            .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
+        // a stage that took an element out of its committed regime while the step's end shows
+        // no switch of it (it came back, or the switch lies beyond the step): its frozen law
+        // was not its law there, so the step is taken again with the ordinary laws
+        if st.stage.any_left && (0..m.leaves.len()).any(|l| st.stage.left[l] && !switch.as_ref().is_some_and(|w| w.leaves.contains(&l))) {
+            st.freeze = false;
+            stats.unfrozen_steps += 1;
+            err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
+            switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
+                .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
+        }
         // a switch to locate, and whether the state there can come from the step's interpolant:
         // with Dormand–Prince (whose continuous extension is of the order of its steps; RK4's
         // cubic ones are an order lower, and it takes the step again), when every element that
         // switched followed its frozen law through the stages (which keeps the interpolant
         // accurate up to the switch) and no car changed its friction regime
-        let switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
-            .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
         let from_interpolant = st.freeze
-            && switch.as_ref().is_some_and(|w| w.cars.is_empty() && w.leaves.iter().all(|&l| m.leaves[l].element.can_freeze(&hist.leaves[l])));
+            && switch.as_ref().is_some_and(|w| w.cars.is_empty() && w.leaves.iter().all(|&l| Element::can_freeze(&hist.prep[l])));
         if from_interpolant {
             err = st.freeze_end(m, &lay, &hist, o, e_scale, t, &y, hs)?;
         }
@@ -669,7 +706,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
         let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, Some(0.0)));
-        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut events) || located;
+        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut fresh, &mut events) || located;
         t = t_new;
         y.copy_from_slice(&st.y_new);
         if recompute {
@@ -689,7 +726,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
                     break;
                 }
                 st.y_new.copy_from_slice(&y);
-                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t, true, &mut events);
+                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t, true, &mut fresh, &mut events);
                 y.copy_from_slice(&st.y_new);
             }
         } else {

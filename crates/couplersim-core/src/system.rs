@@ -68,16 +68,19 @@ pub struct History {
     /// per leaf: what its law needs from the committed state (Element::prepare_frozen), looked
     /// up once per commit instead of in every trial and inverse of the series solves
     pub prep: Vec<Prepared>,
-    /// the kinks of the frozen laws (see [`crate::element::Element::prepare_frozen`])
+    /// the kinks of the frozen laws and the slack of their ranges (m) (see
+    /// [`crate::element::Element::prepare_frozen`])
     pub kink_min_change: f64,
+    pub frozen_slack: f64,
 }
 
 impl History {
-    pub fn initial(m: &Model, kink_min_change: f64) -> History {
+    pub fn initial(m: &Model, kink_min_change: f64, frozen_slack: f64) -> History {
         let leaves = vec![LeafState::default(); m.leaves.len()];
         History {
             kink_min_change,
-            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare_frozen(c, kink_min_change)).collect(),
+            frozen_slack,
+            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare_frozen(c, kink_min_change, frozen_slack)).collect(),
             leaves,
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
@@ -90,7 +93,7 @@ impl History {
         for (l, leaf) in m.leaves.iter().enumerate() {
             // unchanged committed state (bit for bit): its constants stay
             if !same_bits(&self.leaves[l], &end.leaves[l]) {
-                self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change);
+                self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change, self.frozen_slack);
             }
         }
         self.leaves.copy_from_slice(&end.leaves);
@@ -120,6 +123,10 @@ pub struct Scratch {
     /// per interface: the element that took a jump of the series equilibrium (a plateau that
     /// flowed, a bolt that broke), if any
     pub jump: Vec<Option<usize>>,
+    /// per leaf: a frozen law was evaluated outside the range where it is the ordinary one
+    /// (see [`crate::element::Element::frozen_holds`]); `any_left`: for one leaf at least
+    pub left: Vec<bool>,
+    pub any_left: bool,
 }
 
 impl Scratch {
@@ -135,6 +142,8 @@ impl Scratch {
             car_accel: vec![0.0; n],
             friction_force: vec![0.0; n],
             jump: vec![None; m.interfaces.len()],
+            left: vec![false; m.leaves.len()],
+            any_left: false,
         }
     }
 }
@@ -162,8 +171,12 @@ impl<'a> Eval<'a> {
         if !self.frozen {
             return None;
         }
-        let c = &self.h.leaves[l];
-        let f = self.m.leaves[l].element.frozen_force(c, &self.h.prep[l], d)?;
+        let (c, k_c, el) = (&self.h.leaves[l], &self.h.prep[l], &self.m.leaves[l].element);
+        let f = el.frozen_force(c, k_c, d)?;
+        if !el.frozen_holds(k_c, d) {
+            self.out.left[l] = true;
+            self.out.any_left = true;
+        }
         self.out.leaves[l] = LeafState { d, f, rate, max_d: c.max_d.max(d), ..*c };
         Some(f)
     }

@@ -196,3 +196,70 @@ fn rubber_switches_end_steps_without_a_second_try() {
         assert!(s.max_abs_balance_error < 1e-7, "balance {}", s.max_abs_balance_error);
     }
 }
+
+/// A tube that triggered long before and a bolt that breaks later in the same chain: what the
+/// chain releases at the fracture goes to the bolt, whatever the step sequence (it once went
+/// to the tube, or to the spring of a parallel group, depending on where the solve found the
+/// jump).
+#[test]
+fn the_chain_energy_released_at_a_fracture_goes_to_the_bolt_for_every_step_sequence() {
+    let body = |name: &str| el(name, ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05, 0.2], force: vec![0.0, 1.5e6, 1.7e6, 2e6] });
+    let spec = into_wall(
+        40_000.0,
+        3.0,
+        NodeSpec::Series(vec![
+            tube("tube", 1.0e6, 0.8e6, 0.02),
+            body("front_body"),
+            NodeSpec::Parallel(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("crush", ElementKind::Crush { force: 8e5, k: 1e9 })]),
+            el("bolt", ElementKind::ShearBolt { k: 1e9, shear_force: 1.2e6, free_travel: Some(0.03), k_end: 5e8 }),
+            body("rear_body"),
+        ]),
+    );
+    let mut all: Vec<Options> = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8].iter().map(|&r| dopri(r, 0.3)).collect();
+    all.extend([2e-4, 1e-4, 2e-5].iter().map(|&dt| rk4(dt, 0.3)));
+    let mut split: Vec<[f64; 3]> = Vec::new();
+    for opts in all {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        let diss = |n: &str| s.elements.iter().find(|x| x.name.ends_with(n)).map(|x| x.dissipated_j).unwrap();
+        assert!(diss("spring").abs() < 1.0, "{:?}: the spring dissipates {} J", opts.method, diss("spring"));
+        assert!(s.max_abs_balance_error < 1e-6);
+        split.push([diss("tube"), diss("bolt"), diss("crush")]);
+    }
+    for x in &split {
+        for k in 0..3 {
+            assert!(rel(x[k], split[0][k]) < 1e-3, "{split:?}");
+        }
+    }
+    // the bolt took the bodies' and the spring's elastic energy at the fracture
+    assert!(split[0][1] > 10e3, "{split:?}");
+}
+
+/// A rubber whose unloading curve is flat at zero force, in series with another: the chain
+/// chatters about zero force with thousands of switches. Dormand–Prince stays within 1e-5 of
+/// a fine RK4 run on the rebound energy (the flat stretch keeps its ordinary law in the stages;
+/// this case is the frozen laws' least accurate: about 3e-6 at rtol 1e-5).
+#[test]
+fn a_chain_chattering_about_zero_force_stays_accurate() {
+    let flat = el(
+        "flat",
+        ElementKind::RubberBuffer {
+            deflection: vec![0.0, 0.01, 0.02, 0.03, 0.05, 0.06, 0.08],
+            loading: vec![10e3, 100e3, 200e3, 310e3, 500e3, 640e3, 1000e3],
+            unloading: vec![0.0, 0.0, 0.0, 60e3, 120e3, 200e3, 300e3],
+            k_eq: 5e7,
+            k_solid: 1e9,
+            k_tension: 1e6,
+        },
+    );
+    let spec = into_wall(30_000.0, 1.8, NodeSpec::Series(vec![flat, rubber("rubber")]));
+    let fine = run(&spec, &rk4(2e-6, 0.5)).unwrap();
+    let fs = fine.summary();
+    for rtol in [1e-5, 1e-7] {
+        let r = run(&spec, &dopri(rtol, 0.5)).unwrap();
+        let s = r.summary();
+        assert!(rel(s.final_kinetic_j, fs.final_kinetic_j) < 1e-5, "rtol {rtol}: {} vs {}", s.final_kinetic_j, fs.final_kinetic_j);
+        assert!(rel(s.interfaces[0].peak_force_n, fs.interfaces[0].peak_force_n) < 1e-6);
+        assert!(s.max_abs_balance_error < 1e-6);
+    }
+}

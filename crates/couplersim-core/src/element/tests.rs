@@ -316,7 +316,7 @@ fn rubber_frozen_law_continues_the_committed_regime() {
     // loading to 30 mm, on the first segment (the knot at 40 mm bends the curves by 75 and 86 %)
     let c = walk_to(&e, &v0(), 0.03, 3);
     assert_eq!(c.branch, branch::LOADING);
-    let k_c = e.prepare_frozen(&c, 0.05);
+    let k_c = e.prepare_frozen(&c, 0.05, 0.0);
     for d in [0.031, 0.035, 0.0399] {
         assert_close!(e.frozen_force(&c, &k_c, d).unwrap(), e.trial(&c, d, 1.0).f, 1e-14, 1e-9);
     }
@@ -326,7 +326,7 @@ fn rubber_frozen_law_continues_the_committed_regime() {
     assert!(e.trial(&c, 0.05, 1.0).f > 5e6 * 0.05 + 1e3);
     assert_close!(e.frozen_force(&c, &k_c, 0.029).unwrap(), 5e6 * 0.029, 1e-14, 1e-9);
     // a threshold above the knot's bend (86 %, the unloading curve's): the whole curve
-    let whole = e.prepare_frozen(&c, 0.9);
+    let whole = e.prepare_frozen(&c, 0.9, 0.0);
     assert_close!(e.frozen_force(&c, &whole, 0.05).unwrap(), load_curve(0.05), 1e-14, 1e-9);
     for d in [0.01, 0.035, 0.05, 0.09] {
         let f = e.frozen_force(&c, &k_c, d).unwrap();
@@ -337,15 +337,22 @@ fn rubber_frozen_law_continues_the_committed_regime() {
     // after the reversal: the neutral line, on both sides of the turning point
     let r = walk(&e, &c, &[0.0295]);
     assert_eq!(r.branch, branch::NEUTRAL);
-    let k_r = e.prepare_frozen(&r, 0.05);
+    let k_r = e.prepare_frozen(&r, 0.05, 0.0);
     assert_close!(e.frozen_force(&r, &k_r, 0.0293).unwrap(), e.trial(&r, 0.0293, -1.0).f, 1e-14, 1e-9);
     assert_close!(e.frozen_force(&r, &k_r, 0.0305).unwrap(), 150e3 + 1e8 * 0.0005, 1e-12, 1e-6);
     let (x, _) = e.frozen_deflection(&r, &k_r, 120e3).unwrap();
     assert_close!(x, 0.0297, 1e-12, 1e-15);
+    // where the frozen law is the ordinary one: up the loading curve to its kink; on the
+    // neutral line, between the curves it meets (checked against the trial's own branch)
+    assert!(e.frozen_holds(&k_c, 0.03) && e.frozen_holds(&k_c, 0.0399) && !e.frozen_holds(&k_c, 0.0401) && !e.frozen_holds(&k_c, 0.0299));
+    for d in [0.0296, 0.0291, 0.029, 0.0285, 0.0301, 0.0305] {
+        let ordinary = e.trial(&r, d, if d < r.d { -1.0 } else { 1.0 }).branch == branch::NEUTRAL;
+        assert_eq!(e.frozen_holds(&k_r, d), ordinary, "{d}");
+    }
     // nothing to continue in the virgin state, and no frozen law for the other kinds
-    assert!(e.frozen_force(&v0(), &e.prepare_frozen(&v0(), 0.05), 0.01).is_none());
+    assert!(e.frozen_force(&v0(), &e.prepare_frozen(&v0(), 0.05, 0.0), 0.01).is_none());
     let b = body();
-    assert!(b.frozen_force(&v0(), &b.prepare_frozen(&v0(), 0.05), 0.01).is_none());
+    assert!(b.frozen_force(&v0(), &b.prepare_frozen(&v0(), 0.05, 0.0), 0.01).is_none());
 }
 
 #[test]
