@@ -420,7 +420,6 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
 /// Make the end-of-step trial the committed history: give the member of a massless chain that
 /// jumped what the chain released, log events, and settle the friction regimes (which may set
 /// a speed to zero). Returns whether the derivative at the new state must be re-evaluated.
-#[allow(clippy::too_many_arguments)]
 /// `fresh`: the members that broke or triggered at the last commit of a step, kept for the
 /// settles that follow it (a step's commit sets it).
 #[allow(clippy::too_many_arguments)]
