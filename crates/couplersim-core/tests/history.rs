@@ -147,23 +147,25 @@ fn bolt_breaking_under_large_force_takes_the_jump_itself() {
     }
 }
 
+/// Car-body end, spring ∥ crush element, a shear bolt with 30 mm free travel, car-body end:
+/// a chain that holds elastic energy when the bolt breaks.
+fn fracture_chain() -> Vec<NodeSpec> {
+    let body = |name: &str| el(name, ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05, 0.2], force: vec![0.0, 1.5e6, 1.7e6, 2e6] });
+    vec![
+        body("front_body"),
+        NodeSpec::Parallel(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("crush", ElementKind::Crush { force: 8e5, k: 1e9 })]),
+        el("bolt", ElementKind::ShearBolt { k: 1e9, shear_force: 1.2e6, free_travel: Some(0.03), k_end: 5e8 }),
+        body("rear_body"),
+    ]
+}
+
 /// A bolt with free travel breaking in a chain of elastic members and a parallel crush
 /// element: what the chain held is dissipated at the fracture, also when the chain settles only
 /// after the step (the solve at the step's end already past the jump): the balance closes for
 /// every step sequence.
 #[test]
 fn bolt_fracture_releases_the_chain_energy_into_the_bolt() {
-    let body = |name: &str| el(name, ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05, 0.2], force: vec![0.0, 1.5e6, 1.7e6, 2e6] });
-    let spec = into_wall(
-        40_000.0,
-        3.0,
-        NodeSpec::Series(vec![
-            body("front_body"),
-            NodeSpec::Parallel(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("crush", ElementKind::Crush { force: 8e5, k: 1e9 })]),
-            el("bolt", ElementKind::ShearBolt { k: 1e9, shear_force: 1.2e6, free_travel: Some(0.03), k_end: 5e8 }),
-            body("rear_body"),
-        ]),
-    );
+    let spec = into_wall(40_000.0, 3.0, NodeSpec::Series(fracture_chain()));
     let mut all: Vec<Options> = [1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8].iter().map(|&r| dopri(r, 0.3)).collect();
     all.extend([2e-4, 1e-4, 5e-5, 2e-5].iter().map(|&dt| rk4(dt, 0.3)));
     for opts in all {
@@ -203,18 +205,9 @@ fn rubber_switches_end_steps_without_a_second_try() {
 /// jump).
 #[test]
 fn the_chain_energy_released_at_a_fracture_goes_to_the_bolt_for_every_step_sequence() {
-    let body = |name: &str| el(name, ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05, 0.2], force: vec![0.0, 1.5e6, 1.7e6, 2e6] });
-    let spec = into_wall(
-        40_000.0,
-        3.0,
-        NodeSpec::Series(vec![
-            tube("tube", 1.0e6, 0.8e6, 0.02),
-            body("front_body"),
-            NodeSpec::Parallel(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("crush", ElementKind::Crush { force: 8e5, k: 1e9 })]),
-            el("bolt", ElementKind::ShearBolt { k: 1e9, shear_force: 1.2e6, free_travel: Some(0.03), k_end: 5e8 }),
-            body("rear_body"),
-        ]),
-    );
+    let mut chain = vec![tube("tube", 1.0e6, 0.8e6, 0.02)];
+    chain.extend(fracture_chain());
+    let spec = into_wall(40_000.0, 3.0, NodeSpec::Series(chain));
     let mut all: Vec<Options> = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8].iter().map(|&r| dopri(r, 0.3)).collect();
     all.extend([2e-4, 1e-4, 2e-5].iter().map(|&dt| rk4(dt, 0.3)));
     let mut split: Vec<[f64; 3]> = Vec::new();
