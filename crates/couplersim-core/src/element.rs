@@ -253,9 +253,6 @@ pub struct Rubber {
     pub stroke: f64,
     pub k_solid: f64,
     pub k_t: f64,
-    /// per knot of the shared deflection grid: the larger relative change of slope of the two
-    /// curves there (see [`crate::table::slope_change`])
-    pub bend: Vec<f64>,
 }
 
 fn positive(path: &str, key: &str, v: f64) -> Result<f64> {
@@ -403,9 +400,7 @@ impl ElementKind {
                         ),
                     ));
                 }
-                let bend = load.bends().iter().zip(unload.bends()).map(|(a, b)| a.max(*b)).collect();
                 Element::Rubber(Rubber {
-                    bend,
                     stroke: load.x_max(),
                     load,
                     unload,
@@ -843,14 +838,10 @@ impl Element {
         match self {
             // the curves' knots are kinks only while the force follows a curve (not on the
             // neutral line, in tension or against the solid block)
-            Element::Rubber(r) => {
-                let on_curve = s.branch == branch::LOADING || s.branch == branch::UNLOADING;
-                if on_curve {
-                    crate::table::kinks_before(&r.bend, r.load.seg(s.d.clamp(0.0, r.stroke)) + 1, min_change)
-                } else {
-                    0
-                }
-            }
+            Element::Rubber(r) => match r.curve_of(s.branch) {
+                Some(curve) => curve.kink_seg(s.d.clamp(0.0, r.stroke), min_change),
+                None => 0,
+            },
             Element::Tube { plateau, .. } if plastic => plateau.kink_seg(s.p, min_change),
             Element::Body { curve, .. } if plastic => curve.kink_seg(s.d, min_change),
             Element::Hydraulic { map, .. } => {
@@ -924,10 +915,10 @@ impl Element {
                 }
                 cross(a.d, b.d, 0.0);
                 cross(a.d, b.d, r.stroke);
-                if a.branch == branch::LOADING || a.branch == branch::UNLOADING {
+                if let Some(curve) = r.curve_of(a.branch) {
                     // a curve is left when the motion turns back past the committed point
                     cross(a.d, b.d, c.d.clamp(0.0, r.stroke));
-                    knots(a.d, b.d, r.load.xs(), &r.bend, &mut cross);
+                    knots(a.d, b.d, curve.xs(), curve.bends(), &mut cross);
                 } else if a.branch == branch::NEUTRAL {
                     // the neutral line meets the curve of its direction
                     cross(a.d, b.d, a.hs);
@@ -1215,11 +1206,22 @@ impl Rubber {
     /// The piece of `curve` that holds the committed deflection, between the knots that bend it
     /// by more than `min_change` (their indices).
     fn frozen_piece(&self, curve: &Table, c: &LeafState, min_change: f64) -> (usize, usize) {
-        let n = self.bend.len();
+        let bend = curve.bends();
+        let n = bend.len();
         let s = curve.seg(c.d.clamp(0.0, self.stroke));
-        let lo = (1..=s).rev().find(|&i| self.bend[i] > min_change).unwrap_or(0);
-        let hi = (s + 1..n - 1).find(|&i| self.bend[i] > min_change).unwrap_or(n - 1);
+        let lo = (1..=s).rev().find(|&i| bend[i] > min_change).unwrap_or(0);
+        let hi = (s + 1..n - 1).find(|&i| bend[i] > min_change).unwrap_or(n - 1);
         (lo, hi)
+    }
+
+    /// The curve the force follows on `branch` (loading or unloading), if any.
+    #[inline]
+    fn curve_of(&self, b: u8) -> Option<&Table> {
+        match b {
+            branch::LOADING => Some(&self.load),
+            branch::UNLOADING => Some(&self.unload),
+            _ => None,
+        }
     }
 
     /// The law continued in the committed regime of `c`: its branch, the piece of curve between

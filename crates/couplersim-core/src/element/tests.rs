@@ -325,8 +325,8 @@ fn rubber_frozen_law_continues_the_committed_regime() {
     assert_close!(e.frozen_force(&c, &k_c, 0.05).unwrap(), 5e6 * 0.05, 1e-14, 1e-9);
     assert!(e.trial(&c, 0.05, 1.0).f > 5e6 * 0.05 + 1e3);
     assert_close!(e.frozen_force(&c, &k_c, 0.029).unwrap(), 5e6 * 0.029, 1e-14, 1e-9);
-    // a threshold above the knot's bend (86 %, the unloading curve's): the whole curve
-    let whole = e.prepare_frozen(&c, 0.9, 0.0);
+    // a threshold above the knot's bend of the loading curve (75 %): the whole curve
+    let whole = e.prepare_frozen(&c, 0.8, 0.0);
     assert_close!(e.frozen_force(&c, &whole, 0.05).unwrap(), load_curve(0.05), 1e-14, 1e-9);
     for d in [0.01, 0.035, 0.05, 0.09] {
         let f = e.frozen_force(&c, &k_c, d).unwrap();
