@@ -357,6 +357,13 @@ def bench_b1(model: Any, t_end: float, output_dt: float | None, repeat: int, say
         timing = _timed(lambda: cs.simulate(model, **opts), repeat, first=(w, r))
         timed_runs[kind] = timing.last
         res = {"median_s": timing.median_s, **_stats(timing.last), "samples_s": timing.samples, "options": opts, "tried": tried}
+        # the same run keeping only its summary, as a batch of a design study does (no output
+        # samples are evaluated): not the figure, which is of a run with time series
+        lean = _timed(lambda: cs.simulate_many([model], threads=1, **opts)[0], repeat)
+        if isinstance(lean.last, cs.batch.BatchRun):
+            res["summary_only"] = {"median_s": lean.median_s, **_stats(lean.last)}
+            say(f"  {kind} {label(v)}, summary only (as simulate_many without full): {_fmt_s(lean.median_s)}, "
+                f"{lean.last.summary['solver']['rhs_evaluations']} rhs")
         if try_all and fastest is not None:
             res["fastest_passing"] = {"value": fastest["value"], "wall_s": fastest["wall_s"], "steps": fastest["steps"],
                                       "rhs_evaluations": fastest["rhs_evaluations"], "balance_error": fastest["balance_error"]}

@@ -28,6 +28,26 @@ def _comparable(summary: dict[str, Any]) -> dict[str, Any]:
     return s
 
 
+def _without_peaks(summary: dict[str, Any]) -> dict[str, Any]:
+    s = _comparable(summary)
+    s.pop("max_abs_balance_error")
+    s["solver"].pop("rhs_evaluations")
+    for group in ("elements", "interfaces", "cars"):
+        s[group] = [{k: v for k, v in item.items() if not k.startswith("peak_")} for item in s[group]]
+    return s
+
+
+def _assert_same_run(lean: dict[str, Any], full: dict[str, Any]) -> None:
+    """A summary-only run (no output samples evaluated) against the same run with time
+    series: everything equal but the peaks, which the samples can only raise."""
+    assert _without_peaks(lean) == _without_peaks(full)
+    assert lean["max_abs_balance_error"] <= full["max_abs_balance_error"]
+    assert lean["solver"]["rhs_evaluations"] < full["solver"]["rhs_evaluations"]
+    for group, key in (("elements", "peak_force_n"), ("interfaces", "peak_force_n"), ("cars", "peak_acceleration_mps2")):
+        for a, b in zip(lean[group], full[group]):
+            assert b[key] * (1 - 5e-3) <= a[key] <= b[key], (group, a["name"], a[key], b[key])
+
+
 def _bad_model() -> cs.TrainModel:
     m = cs.three_car_example()
     m.cars[1].mass = -1.0
@@ -43,7 +63,7 @@ def test_results_in_input_order_equal_single_runs() -> None:
         assert entry.index == i
         assert entry.result is None
         single = cs.simulate(m, t_end=T_END).summary
-        assert _comparable(entry.summary) == _comparable(single)
+        _assert_same_run(entry.summary, single)
         assert entry.summary["initial_energy_j"] == pytest.approx(m.initial_energy_j)
     # the runs really differ, so the order is tested
     energies = [e.summary["initial_energy_j"] for e in batch]  # type: ignore[union-attr]

@@ -3,7 +3,7 @@
 use crate::error::{Result, SimError};
 use crate::model::{Model, ModelSpec};
 use crate::result::SimResult;
-use crate::solver::{simulate, Options};
+use crate::solver::{simulate_with, Options};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -14,25 +14,14 @@ pub fn default_threads() -> usize {
 }
 
 /// Compile and simulate every model with `threads` workers (0: one per core). `cancel` is read
-/// between runs and inside them; once set, the remaining runs end with `Cancelled`.
-pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, cancel: &AtomicBool) -> Vec<Result<SimResult>> {
-    simulate_many_with(specs, options, threads, cancel, &|r| r)
-}
-
-/// [`simulate_many`] with each finished run passed through `keep` in its worker, so a batch
-/// holds only what `keep` returns (e.g. [`SimResult::without_series`]: memory stays small
-/// however many runs there are).
-pub fn simulate_many_with<T: Send>(
-    specs: &[ModelSpec],
-    options: &Options,
-    threads: usize,
-    cancel: &AtomicBool,
-    keep: &(dyn Fn(SimResult) -> T + Sync),
-) -> Vec<Result<T>> {
+/// between runs and inside them; once set, the remaining runs end with `Cancelled`. Without
+/// `series` each run keeps only its summary, statistics and events ([`simulate_with`]):
+/// memory stays small however many runs there are, and no output samples are evaluated.
+pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, cancel: &AtomicBool, series: bool) -> Vec<Result<SimResult>> {
     let n = specs.len();
     let threads = if threads == 0 { default_threads() } else { threads }.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<Result<T>>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let slots: Vec<Mutex<Option<Result<SimResult>>>> = (0..n).map(|_| Mutex::new(None)).collect();
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| loop {
@@ -45,7 +34,7 @@ pub fn simulate_many_with<T: Send>(
                 } else {
                     catch_unwind(AssertUnwindSafe(|| {
                         let model = Model::compile(&specs[i])?;
-                        simulate(&model, options, &mut |_| !cancel.load(Ordering::Relaxed)).map(keep)
+                        simulate_with(&model, options, series, &mut |_| !cancel.load(Ordering::Relaxed))
                     }))
                     .unwrap_or_else(|p| Err(SimError::Internal { reason: panic_message(p) }))
                 };
@@ -95,7 +84,7 @@ mod tests {
         specs[4] = spring_case(1.0, -1.0); // invalid
         let o = Options { method: Method::Rk4, dt: 1e-4, t_end: 0.2, output_dt: None, ..Default::default() };
         let cancel = AtomicBool::new(false);
-        let many = simulate_many(&specs, &o, 3, &cancel);
+        let many = simulate_many(&specs, &o, 3, &cancel, true);
         assert_eq!(many.len(), 9);
         for (i, r) in many.iter().enumerate() {
             if i == 4 {
@@ -116,8 +105,8 @@ mod tests {
         let specs: Vec<ModelSpec> = (1..=4).map(|i| spring_case(i as f64, 20_000.0)).collect();
         let o = Options { method: Method::Rk4, dt: 1e-4, t_end: 0.2, output_dt: Some(1e-3), ..Default::default() };
         let cancel = AtomicBool::new(false);
-        let full = simulate_many(&specs, &o, 2, &cancel);
-        let lean = simulate_many_with(&specs, &o, 2, &cancel, &SimResult::without_series);
+        let full = simulate_many(&specs, &o, 2, &cancel, true);
+        let lean = simulate_many(&specs, &o, 2, &cancel, false);
         for (f, l) in full.iter().zip(&lean) {
             let (f, l) = (f.as_ref().unwrap(), l.as_ref().unwrap());
             assert!(f.n_samples() > 100 && l.n_samples() == 0 && l.car_v.is_empty() && l.elem_force.is_empty());
@@ -132,6 +121,6 @@ mod tests {
         let specs: Vec<ModelSpec> = (0..4).map(|_| spring_case(1.0, 20_000.0)).collect();
         let o = Options { method: Method::Rk4, dt: 1e-4, t_end: 0.2, output_dt: None, ..Default::default() };
         let cancel = AtomicBool::new(true);
-        assert!(simulate_many(&specs, &o, 2, &cancel).iter().all(|r| matches!(r, Err(SimError::Cancelled { .. }))));
+        assert!(simulate_many(&specs, &o, 2, &cancel, true).iter().all(|r| matches!(r, Err(SimError::Cancelled { .. }))));
     }
 }

@@ -14,12 +14,12 @@ pub mod solver;
 pub mod system;
 pub mod table;
 
-pub use batch::{simulate_many, simulate_many_with};
+pub use batch::simulate_many;
 pub use element::{Category, ElementKind, LeafState};
 pub use error::{Result, SimError};
 pub use model::{CarSpec, ElementSpec, FrictionSpec, InterfaceSpec, Model, ModelSpec, NodeSpec, WALL};
 pub use result::{Event, SimResult, SolverStats, Summary};
-pub use solver::{simulate, Method, Options};
+pub use solver::{simulate, simulate_with, Method, Options};
 
 /// Compile and simulate in one call, without progress reporting.
 pub fn run(spec: &ModelSpec, options: &Options) -> Result<SimResult> {

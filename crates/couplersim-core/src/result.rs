@@ -141,6 +141,9 @@ impl SimResult {
 
 pub(crate) struct Recorder {
     out: SimResult,
+    /// keep the time series (else only the first and the last state are recorded, for the
+    /// summary, and no sample inside a step is evaluated)
+    series: bool,
     output_dt: Option<f64>,
     next_k: u64,
     t_end: f64,
@@ -156,40 +159,41 @@ pub(crate) struct Recorder {
 }
 
 impl Recorder {
-    pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64) -> Recorder {
+    pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64, series: bool) -> Recorder {
         // room for every sample on a fixed output grid (no regrowth of the big series), up to
         // 256 MiB in all: a finer grid grows as it goes
         let (n, ni, nl) = (m.cars.len(), m.interfaces.len(), m.leaves.len());
         let width = 1 + 4 * n + 2 * ni + 5 * nl + 7;
-        let samples = o.output_dt.map_or(0, |dt| ((o.t_end / dt).ceil() as usize).saturating_add(2).min((32 << 20) / width));
-        let series = |width: usize| Vec::with_capacity(samples.saturating_mul(width));
+        let samples = o.output_dt.filter(|_| series).map_or(0, |dt| ((o.t_end / dt).ceil() as usize).saturating_add(2).min((32 << 20) / width));
+        let room = |width: usize| Vec::with_capacity(samples.saturating_mul(width));
         let out = SimResult {
             car_names: m.cars.iter().map(|c| c.name.clone()).collect(),
             iface_names: m.interfaces.iter().map(|i| i.name.clone()).collect(),
             elem_names: m.leaves.iter().map(|l| l.name.clone()).collect(),
-            time: series(1),
-            car_u: series(n),
-            car_v: series(n),
-            car_a: series(n),
-            car_friction: series(n),
-            iface_force: series(ni),
-            iface_defl: series(ni),
-            elem_defl: series(nl),
-            elem_force: series(nl),
-            elem_branch: series(nl),
-            elem_work: series(nl),
-            elem_stored: series(nl),
-            e_kinetic: series(1),
-            e_friction: series(1),
-            e_couplers: series(1),
-            e_car_bodies: series(1),
-            e_stored: series(1),
-            e_interfaces: series(1),
-            e_balance_error: series(1),
+            time: room(1),
+            car_u: room(n),
+            car_v: room(n),
+            car_a: room(n),
+            car_friction: room(n),
+            iface_force: room(ni),
+            iface_defl: room(ni),
+            elem_defl: room(nl),
+            elem_force: room(nl),
+            elem_branch: room(nl),
+            elem_work: room(nl),
+            elem_stored: room(nl),
+            e_kinetic: room(1),
+            e_friction: room(1),
+            e_couplers: room(1),
+            e_car_bodies: room(1),
+            e_stored: room(1),
+            e_interfaces: room(1),
+            e_balance_error: room(1),
             ..Default::default()
         };
         Recorder {
             out,
+            series,
             output_dt: o.output_dt,
             next_k: 1,
             t_end: o.t_end,
@@ -271,6 +275,9 @@ impl Recorder {
     /// element states there are trials from the history committed at t0.
     #[allow(clippy::too_many_arguments)]
     pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stage: &mut Scratch) -> Result<()> {
+        if !self.series {
+            return Ok(());
+        }
         let h = t1 - t0;
         let eps = 1e-12 * t1.abs().max(1.0);
         loop {
@@ -299,6 +306,12 @@ impl Recorder {
         self.max_balance = self.max_balance.max(e[5].abs());
         let eps = 1e-12 * t.abs().max(1.0);
         let at_end = t >= self.t_end - eps;
+        if !self.series {
+            if at_end {
+                self.record(m, lay, t, y, sc);
+            }
+            return;
+        }
         match self.output_dt {
             None => self.record(m, lay, t, y, sc),
             Some(_) => {
@@ -323,6 +336,21 @@ impl Recorder {
         }
         for j in 0..lay.n_cars {
             self.peak_accel[j] = self.peak_accel[j].max(sc.car_accel[j].abs());
+        }
+    }
+
+    /// Peaks of the forces `forces` of the interfaces `ifaces` and of their elements (as
+    /// [`crate::solver`]'s bracket of a switch holds them; empty: none).
+    pub fn track_force_peaks(&mut self, m: &Model, ifaces: &[usize], forces: &[f64]) {
+        let mut at = forces.iter();
+        for &i in ifaces {
+            let Some(&f) = at.next() else { return };
+            self.peak_iface_force[i] = self.peak_iface_force[i].max(f);
+            for &l in &m.interfaces[i].leaves {
+                if let Some(&f) = at.next() {
+                    self.peak_elem_force[l] = self.peak_elem_force[l].max(f);
+                }
+            }
         }
     }
 
@@ -409,6 +437,10 @@ impl Recorder {
         self.out.stats = stats;
         self.out.events = events;
         self.out.summary = Some(summary);
-        self.out
+        if self.series {
+            self.out
+        } else {
+            self.out.without_series()
+        }
     }
 }

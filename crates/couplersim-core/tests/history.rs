@@ -119,6 +119,34 @@ fn tube_trigger_overshoot_in_series_keeps_the_balance() {
     }
 }
 
+/// A rubber buffer in series with a tube whose trigger force lies above its plateau, run at
+/// the loose settings of a design study: the tube's peak force is its trigger force, reached
+/// just before the chain snaps to the plateau, in a run with time series and in one that
+/// keeps only the summary (no output samples; the run is the same bit for bit).
+#[test]
+fn the_peak_of_a_tube_is_its_trigger_force_at_loose_settings_with_or_without_series() {
+    let trigger = 900e3;
+    let spec = into_wall(40_000.0, 3.0, NodeSpec::Series(vec![rubber("rubber"), tube("tube", trigger, 800e3, 0.3)]));
+    for mut opts in [rk4(2e-3, 0.5), dopri(1e-3, 0.5)] {
+        opts.output_dt = Some(1e-3);
+        let model = Model::compile(&spec).unwrap();
+        let full = simulate_with(&model, &opts, true, &mut |_| true).unwrap();
+        let lean = simulate_with(&model, &opts, false, &mut |_| true).unwrap();
+        assert_eq!(full.events.iter().filter(|e| e.kind == "tube_triggered").count(), 1, "{:?}", full.events);
+        assert!(full.n_samples() == 501 && lean.n_samples() == 0 && lean.elem_force.is_empty());
+        assert!(lean.stats.rhs_evaluations + 200 < full.stats.rhs_evaluations, "{} vs {}", lean.stats.rhs_evaluations, full.stats.rhs_evaluations);
+        for r in [&full, &lean] {
+            let tube = r.summary().elements.iter().find(|e| e.kind == "deformation_tube").unwrap();
+            assert!(rel(tube.peak_force_n, trigger) < 1e-4, "{:?}: tube peak {} vs trigger {trigger}", opts.method, tube.peak_force_n);
+        }
+        let (f, l) = (full.summary(), lean.summary());
+        assert_eq!(f.balance_error.to_bits(), l.balance_error.to_bits());
+        assert_eq!(f.final_kinetic_j.to_bits(), l.final_kinetic_j.to_bits());
+        assert_eq!(f.absorbed_couplers_j.to_bits(), l.absorbed_couplers_j.to_bits());
+        assert_eq!((full.stats.steps, full.events.len()), (lean.stats.steps, lean.events.len()));
+    }
+}
+
 /// Shear bolts without free travel breaking under a large force: the chain force drops from
 /// the shear force to zero at once, and the member that jumps is the bolt (not the rubber),
 /// whatever the tolerance of the force solve (regression: the rubber was once handed the

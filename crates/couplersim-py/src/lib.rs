@@ -233,9 +233,8 @@ fn simulate_many_json<'py>(py: Python<'py>, models_json: Vec<String>, options_js
                     }
                 }
             });
-            // without `full`, each run's time series are dropped as soon as it ends
-            let keep = |r: SimResult| if full { r } else { r.without_series() };
-            let r = catch_unwind(AssertUnwindSafe(|| couplersim_core::simulate_many_with(&specs, &opts, threads, &cancel, &keep)));
+            // without `full`, the runs keep no time series (and evaluate no output samples)
+            let r = catch_unwind(AssertUnwindSafe(|| couplersim_core::simulate_many(&specs, &opts, threads, &cancel, full)));
             done.store(true, Ordering::Relaxed);
             r
         })
