@@ -27,7 +27,7 @@ const TIE: f64 = 1e-7;
 /// The same band in deflection, m.
 const TIE_D: f64 = 1e-10;
 /// Deflection rate below which a change of direction is not an event, m/s.
-const REVERSAL_DEADBAND: f64 = 1e-4;
+pub(crate) const REVERSAL_DEADBAND: f64 = 1e-4;
 
 /// Energy category for the paper's tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -1010,6 +1010,13 @@ impl Element {
         }
     }
 
+    /// Is the rate element of committed state `c` at rest (a hydraulic buffer against its end
+    /// stop, below its breakaway force)?
+    #[inline]
+    pub fn rests(&self, c: &LeafState) -> bool {
+        matches!(self, Element::Hydraulic { .. }) && c.branch == branch::AT_REST
+    }
+
     /// Regime of a rate element for event detection.
     pub fn rate_branch(&self, s: f64, v: f64) -> (u8, u8) {
         match self {
@@ -1340,6 +1347,12 @@ impl Rubber {
             1
         } else if h < hc {
             -1
+        } else if d == h && c.rate.abs() > REVERSAL_DEADBAND && sgn(c.rate) != c.dir {
+            // at a committed point where the motion has turned (a step that located the turn
+            // ended there), the path is that of the new direction already, from this turning
+            // point: the settle that follows the step commits it, and the next step need not
+            // find the branch change
+            sgn(c.rate)
         } else {
             c.dir
         };

@@ -285,7 +285,9 @@ impl Recorder {
             if !(ts < t1 - eps) {
                 return Ok(());
             }
-            crate::solver::hermite((ts - t0) / h, h, y0, f0, y1, f1, &mut self.ytmp);
+            for (i, x) in self.ytmp.iter_mut().enumerate() {
+                *x = crate::solver::hermite(i, (ts - t0) / h, h, y0, f0, y1, f1);
+            }
             let ytmp = std::mem::take(&mut self.ytmp);
             let mut ftmp = std::mem::take(&mut self.ftmp);
             rhs(m, lay, hist, ts, &ytmp, &mut ftmp, stage)?;

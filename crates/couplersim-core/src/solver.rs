@@ -278,35 +278,41 @@ impl Stepper {
 
     /// The state at θ ∈ [0, 1] of the last step (size h from y, f0) into `ytmp`: the
     /// Dormand–Prince continuous extension (fourth order) after [`Stepper::freeze_end`], else
-    /// the cubic Hermite interpolant of the step's ends.
-    fn interpolate(&mut self, th: f64, h: f64, y: &[f64], f0: &[f64]) {
-        if self.frozen_end {
-            dense_output(th, h, y, &self.y_new, &self.k, &self.f_frozen, &mut self.ytmp)
-        } else {
-            hermite(th, h, y, f0, &self.y_new, &self.f_new, &mut self.ytmp)
+    /// the cubic Hermite interpolant of the step's ends. With `only`, just those components
+    /// (the rest of `ytmp` is left as it was).
+    fn interpolate(&mut self, th: f64, h: f64, y: &[f64], f0: &[f64], only: Option<&[usize]>) {
+        let one = |i: usize| {
+            if self.frozen_end {
+                dense_output(i, th, h, y, &self.y_new, &self.k, &self.f_frozen)
+            } else {
+                hermite(i, th, h, y, f0, &self.y_new, &self.f_new)
+            }
+        };
+        match only {
+            Some(list) => list.iter().for_each(|&i| self.ytmp[i] = one(i)),
+            None => (0..y.len()).for_each(|i| self.ytmp[i] = one(i)),
         }
     }
 }
 
-/// The Dormand–Prince continuous extension at θ ∈ [0, 1] of a step of size h from y0 to y1
-/// with stages k[0..6] and k7 = f(t + h, y1).
-pub(crate) fn dense_output(th: f64, h: f64, y0: &[f64], y1: &[f64], k: &[Vec<f64>], k7: &[f64], out: &mut [f64]) {
-    for i in 0..y0.len() {
-        let dy = y1[i] - y0[i];
-        let b = h * k[0][i] - dy;
-        let c = dy - h * k7[i] - b;
-        let d = h * (D[0] * k[0][i] + D[2] * k[2][i] + D[3] * k[3][i] + D[4] * k[4][i] + D[5] * k[5][i] + D[6] * k7[i]);
-        out[i] = y0[i] + th * (dy + (1.0 - th) * (b + th * (c + (1.0 - th) * d)));
-    }
+/// Component i at θ ∈ [0, 1] of the Dormand–Prince continuous extension of a step of size h
+/// from y0 to y1 with stages k[0..6] and k7 = f(t + h, y1).
+#[inline(always)]
+pub(crate) fn dense_output(i: usize, th: f64, h: f64, y0: &[f64], y1: &[f64], k: &[Vec<f64>], k7: &[f64]) -> f64 {
+    let dy = y1[i] - y0[i];
+    let b = h * k[0][i] - dy;
+    let c = dy - h * k7[i] - b;
+    let d = h * (D[0] * k[0][i] + D[2] * k[2][i] + D[3] * k[3][i] + D[4] * k[4][i] + D[5] * k[5][i] + D[6] * k7[i]);
+    y0[i] + th * (dy + (1.0 - th) * (b + th * (c + (1.0 - th) * d)))
 }
 
-/// Cubic Hermite interpolation at θ ∈ [0, 1] of a step of size h from (y0, f0) to (y1, f1).
-pub(crate) fn hermite(th: f64, h: f64, y0: &[f64], f0: &[f64], y1: &[f64], f1: &[f64], out: &mut [f64]) {
+/// Component i at θ ∈ [0, 1] of the cubic Hermite interpolant of a step of size h from
+/// (y0, f0) to (y1, f1).
+#[inline(always)]
+pub(crate) fn hermite(i: usize, th: f64, h: f64, y0: &[f64], f0: &[f64], y1: &[f64], f1: &[f64]) -> f64 {
     let (t2, t3) = (th * th, th * th * th);
     let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + th, -2.0 * t3 + 3.0 * t2, t3 - t2);
-    for i in 0..y0.len() {
-        out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
-    }
+    h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 }
 
 /// Does any element or car end the step in another regime than it started?
@@ -388,6 +394,13 @@ const ROUNDS_TO_HALVE: usize = 4;
 /// bisected.
 #[allow(clippy::too_many_arguments)]
 fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<(BracketEnd, f64)> {
+    // what a probe reads: the displacements and speeds of the watched cars and of the cars at
+    // the watched interfaces, and the deflections of the rate elements
+    let mut needed: Vec<usize> = (lay.s..lay.w_rate).collect();
+    let cars = w.ifaces.iter().flat_map(|&i| [m.interfaces[i].rear, m.interfaces[i].front]).flatten();
+    for c in cars.chain(w.cars.iter().map(|c| c.0)) {
+        needed.extend([lay.u + c, lay.v + c]);
+    }
     let mut lo = BracketEnd::of(0.0, w, lay, &hist.leaves, y);
     let mut hi = BracketEnd::of(hs, w, lay, &st.end.leaves, &st.y_new);
     // bracket widths before the last rounds
@@ -416,7 +429,7 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
             }
             // kept inside the bracket
             let x = x.clamp(lo.at + 0.01 * width, hi.at - 0.01 * width);
-            st.interpolate(x / hs, hs, y, f0);
+            st.interpolate(x / hs, hs, y, f0, Some(&needed));
             let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, w)?;
             let end = BracketEnd::probe(x, m, w, lay, &st.stage, &st.ytmp);
             if changed {
@@ -710,7 +723,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             let end = (hi + width).min(hs);
             if end < hs {
                 if from_interpolant {
-                    st.interpolate(end / hs, hs, &y, &f0);
+                    st.interpolate(end / hs, hs, &y, &f0, None);
                     std::mem::swap(&mut st.y_new, &mut st.ytmp);
                     rhs(m, &lay, &hist, t + end, &st.y_new, &mut st.f_new, &mut st.end)?;
                     st.rhs_evals += 1;
@@ -794,9 +807,7 @@ mod tests {
     fn dense_output_is_fourth_order() {
         let err = |h: f64| {
             let (y1, k, k7) = dp_step(h);
-            let mut out = [0.0];
-            dense_output(0.4, h, &[1.0], &[y1], &k, &[k7], &mut out);
-            (out[0] - (0.4 * h).exp()).abs()
+            (dense_output(0, 0.4, h, &[1.0], &[y1], &k, &[k7]) - (0.4 * h).exp()).abs()
         };
         let (e1, e2) = (err(0.2), err(0.1));
         assert!(e1 < 1e-7, "{e1}");
@@ -804,10 +815,7 @@ mod tests {
         assert!(e1 / e2 > 20.0, "{e1} {e2}");
         // the ends are the step's own
         let (y1, k, k7) = dp_step(0.1);
-        let mut out = [0.0];
-        dense_output(1.0, 0.1, &[1.0], &[y1], &k, &[k7], &mut out);
-        assert_eq!(out[0], y1);
-        dense_output(0.0, 0.1, &[1.0], &[y1], &k, &[k7], &mut out);
-        assert_eq!(out[0], 1.0);
+        assert_eq!(dense_output(0, 1.0, 0.1, &[1.0], &[y1], &k, &[k7]), y1);
+        assert_eq!(dense_output(0, 0.0, 0.1, &[1.0], &[y1], &k, &[k7]), 1.0);
     }
 }

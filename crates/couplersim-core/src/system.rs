@@ -435,7 +435,20 @@ impl<'a> Eval<'a> {
     /// Deflection rate of a rate member of a series at deflection s carrying force f.
     fn rate_for_force(&mut self, n: usize, s: f64, f: f64) -> Result<f64> {
         if let Node::Leaf(l) = &self.m.nodes[n] {
-            return Ok(self.m.leaves[*l].element.velocity_for_force(s, f));
+            let (l, el) = (*l, &self.m.leaves[*l].element);
+            let v = el.velocity_for_force(s, f);
+            if self.frozen && v != 0.0 && el.rests(&self.h.leaves[l]) {
+                // the frozen law of an element committed at rest: it stays at rest. Otherwise
+                // the stages of a step in which it starts to stroke would make its stroke a
+                // polynomial through the kink, above its end stop before it moves, where it
+                // seems to return: a switch at the start of every step that locates the real one.
+                if v.abs() > crate::element::REVERSAL_DEADBAND {
+                    self.out.left[l] = true;
+                    self.out.any_left = true;
+                }
+                return Ok(0.0);
+            }
+            return Ok(v);
         }
         let r = solve_increasing(
             |v| match self.force(n, s, v) {

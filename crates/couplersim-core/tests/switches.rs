@@ -1,0 +1,68 @@
+//! Every physical switch costs one located step: after a step that ends on a switch, the next
+//! step must not find the same switch again a location width later. Runs with output every
+//! step (the time series holds every step end).
+mod common;
+use common::*;
+use couplersim_core::*;
+
+/// Steps (from the time series of a run with `output_dt: None`) shorter than `width` s.
+fn steps_shorter_than(r: &SimResult, width: f64) -> Vec<f64> {
+    r.time.windows(2).filter(|w| w[1] - w[0] < width).map(|w| w[0]).collect()
+}
+
+fn dopri_loose(t_end: f64) -> Options {
+    Options { method: Method::Dopri5, rtol: 1e-3, atol: 1e-9, t_end, output_dt: None, ..Default::default() }
+}
+
+/// Two cars bouncing on each other through a rubber buffer: the buffer turns many times. The
+/// step that locates a turn ends just past it, and the settle commits the buffer on the
+/// path of its new direction (the neutral line from the turning point), so the next step does
+/// not stop again at once to find that branch change (it did: 0.75 µs later, every time).
+#[test]
+fn a_rubber_buffer_turning_is_one_switch_not_two() {
+    let spec = ModelSpec {
+        name: "bounce".into(),
+        gravity: 9.81,
+        cars: vec![car("a", 40_000.0, 2.0), car("b", 60_000.0, 0.0)],
+        friction: Default::default(),
+        interfaces: vec![iface("a-b", "a", "b", NodeSpec::Series(vec![rubber("rubber"), el("body", ElementKind::LinearSpring { k: 5e7 })]))],
+    };
+    // tension across the interface holds the cars together, so they oscillate
+    for opts in [dopri_loose(1.0), dopri(1e-7, 1.0)] {
+        let r = run(&spec, &opts).unwrap();
+        let turns = r.stats.events_located;
+        assert!(turns >= 8, "{turns} located switches");
+        let tiny = steps_shorter_than(&r, 1e-5);
+        assert!(tiny.is_empty(), "rtol {}: {} of {} located switches followed by a step under 10 µs, at {:?}", opts.rtol, tiny.len(), turns, &tiny[..tiny.len().min(5)]);
+        assert!(r.summary().max_abs_balance_error < 1e-5, "balance {}", r.summary().max_abs_balance_error);
+    }
+}
+
+/// A hydraulic buffer with a breakaway force behind a stiff spring: it rests until the force
+/// reaches the breakaway force, then strokes. Its stroke in a step that crosses the breakaway
+/// must not look like a return above its end stop before it moves (the stages keep it at rest:
+/// its frozen law); that made every step until the breakaway a located switch a location
+/// width long.
+#[test]
+fn a_hydraulic_buffer_at_rest_breaks_away_once() {
+    let (m, v0, f0, c) = (40_000.0, 3.0, 200e3, 4e5);
+    let hyd = ElementKind::HydraulicBuffer {
+        stroke: vec![0.0, 0.5],
+        velocity: vec![0.0, 1.0, 2.0],
+        force: vec![vec![f0, f0], vec![f0 + c, f0 + c], vec![f0 + 2.0 * c, f0 + 2.0 * c]],
+        return_damping: 1e5,
+        extrapolation: couplersim_core::element::Extrapolation::Linear,
+    };
+    let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("hydraulic", hyd)]));
+    let opts = dopri_loose(0.05);
+    let r = run(&spec, &opts).unwrap();
+    // the breakaway: the spring alone until its force reaches f0, at f0/(k·v0) nearly
+    let t_break = f0 / (2e7 * v0);
+    let tiny = steps_shorter_than(&r, 1e-5);
+    let early: Vec<f64> = tiny.iter().copied().filter(|&t| t < 1.2 * t_break).collect();
+    assert!(early.is_empty(), "{} steps under 10 µs before the breakaway at {t_break:.2e} s, from {:?}", early.len(), early.first());
+    assert!(r.stats.events_located <= 3, "{} located switches: {:?}", r.stats.events_located, r.events);
+    let s = r.summary();
+    assert!(s.max_abs_balance_error < 1e-5, "balance {}", s.max_abs_balance_error);
+    assert!(s.elements[1].max_deflection_m > 0.01, "the buffer strokes: {}", s.elements[1].max_deflection_m);
+}
