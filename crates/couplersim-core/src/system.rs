@@ -5,7 +5,7 @@
 //! the rate elements that sit in series chains, and the work quadratures (rate elements,
 //! interfaces, friction per car). Element history lives outside the vector, in the committed
 //! [`History`]; an evaluation reads it and writes trial states into a [`Scratch`].
-use crate::element::{LeafState, Prepared};
+use crate::element::{Element, LeafState, Prepared};
 use crate::error::{Result, SimError};
 use crate::model::{Model, Node};
 use crate::roots::solve_increasing;
@@ -159,6 +159,9 @@ struct Eval<'a> {
     iface: usize,
     /// compute element work too (end-of-step and output evaluations; stages do without)
     with_work: bool,
+    /// write the trial states of the static members of series chains (the stages need only
+    /// the forces, see [`Eval::frozen_left`])
+    states: bool,
     /// the integrator's stages: the elements that can continue their committed regime do so
     /// ([`crate::element::Element::frozen_force`])
     frozen: bool,
@@ -267,7 +270,9 @@ impl<'a> Eval<'a> {
                         rate_static -= v;
                         self.force(child, self.s[j], v)?;
                     }
-                    self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
+                    if self.states || !self.frozen_left(statics, d - offset, dc, dc_at_f) {
+                        self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
+                    }
                     f
                 }
             }
@@ -377,6 +382,30 @@ impl<'a> Eval<'a> {
         }
         self.out.series[n] = SeriesMemo { target, slope: root.slope, lo: root.lo, hi: root.hi };
         Ok((root.x, (root.lo, root.hi), dc_at.to_bits() == root.x.to_bits()))
+    }
+
+    /// Instead of [`Eval::distribute`] where no trial states are wanted: mark the frozen
+    /// members whose deflection `dc` (at the solved force) left the range of their frozen law.
+    /// False (nothing done) where that takes the trial states: a member that is no single
+    /// element, or a solve that ended at a jump.
+    fn frozen_left(&mut self, statics: &[usize], target: f64, dc: &[(f64, f64)], dc_at_f: bool) -> bool {
+        let sum: f64 = dc.iter().map(|x| x.0).sum();
+        if !dc_at_f || (target - sum).abs() > 1e-12 + 1e-12 * target.abs() {
+            return false;
+        }
+        for (i, &k) in statics.iter().enumerate() {
+            match &self.m.nodes[k] {
+                Node::Leaf(l) => {
+                    let (l, k_c) = (*l, &self.h.prep[*l]);
+                    if self.frozen && Element::can_freeze(k_c) && !self.m.leaves[l].element.frozen_holds(k_c, dc[i].0) {
+                        self.out.left[l] = true;
+                        self.out.any_left = true;
+                    }
+                }
+                _ => return false,
+            }
+        }
+        true
     }
 
     /// Split deflection and rate among the static members of a series at force f: each gets its
@@ -540,7 +569,7 @@ pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, frozen: false };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
     }
     for &l in &w.leaves {
@@ -604,7 +633,7 @@ pub fn rhs_part(
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let d = ur - uf;
         let rate = vr - vf;
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work, frozen };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work, states: with_work, frozen };
         let f = ev.force(iface.root, d, rate)?;
         out.iface_force[i] = f;
         out.iface_defl[i] = d;
@@ -639,4 +668,72 @@ pub fn rhs_part(
         dwf[j] = if mode == Mode::Stuck { 0.0 } else { -ff * v };
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::{Category, ElementKind};
+    use crate::model::{CarSpec, ElementSpec, InterfaceSpec, ModelSpec, NodeSpec};
+
+    fn el(name: &str, model: ElementKind) -> NodeSpec {
+        NodeSpec::Element(ElementSpec { name: name.into(), category: Category::Coupler, model })
+    }
+
+    /// Two cars joined by rubber buffer + tube + spring in series, compressed by 20 mm and
+    /// committed there (on the rubber's loading curve).
+    fn chain() -> (Model, Layout, History, Vec<f64>) {
+        let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
+        let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
+        let unload = load.iter().map(|f| 0.3 * f).collect();
+        let assembly = NodeSpec::Series(vec![
+            el("rubber", ElementKind::RubberBuffer { deflection: d, loading: load, unloading: unload, k_eq: 2e8, k_solid: 5e9, k_tension: 5e8 }),
+            el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 900e3, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![800e3, 800e3] }),
+            el("spring", ElementKind::LinearSpring { k: 5e7 }),
+        ]);
+        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
+        let spec = ModelSpec {
+            name: "chain".into(),
+            gravity: 9.81,
+            cars: vec![car("a", 2.0), car("b", 0.0)],
+            friction: Default::default(),
+            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
+        };
+        let m = Model::compile(&spec).unwrap();
+        let lay = Layout::of(&m);
+        let mut h = History::initial(&m, 0.0, 1e-9);
+        let mut y = vec![0.0; lay.len];
+        y[lay.v] = 2.0;
+        y[lay.u] = 0.02;
+        let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
+        rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+        h.take(&m, &out);
+        (m, lay, h, y)
+    }
+
+    /// A stage evaluation writes no trial states of the members of a chain, yet gives the same
+    /// derivative, bit for bit, and marks the same frozen members as out of their range.
+    #[test]
+    fn a_stage_gives_the_derivative_of_a_full_evaluation_without_the_states() {
+        let (m, lay, h, y0) = chain();
+        assert_eq!(h.leaves[0].branch, crate::element::branch::LOADING);
+        // a little further along the loading curve (inside its piece), then beyond its next knot
+        for (du, leaves) in [(1e-3, false), (3e-2, true)] {
+            let mut y = y0.clone();
+            y[lay.u] += du;
+            for frozen in [false, true] {
+                let (mut full, mut stage) = (vec![0.0; lay.len], vec![0.0; lay.len]);
+                let (mut a, mut b) = (Scratch::new(&m), Scratch::new(&m));
+                rhs_with(&m, &lay, &h, 0.0, &y, &mut full, &mut a, true, frozen).unwrap();
+                rhs_with(&m, &lay, &h, 0.0, &y, &mut stage, &mut b, false, frozen).unwrap();
+                let bits = |v: &[f64]| v[..lay.w_rate].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&full), bits(&stage), "du {du} frozen {frozen}");
+                assert_eq!(a.left, b.left, "du {du} frozen {frozen}");
+                assert_eq!(b.left[0], frozen && leaves, "du {du} frozen {frozen}: {:?}", b.left);
+                // the stage did not write the members' states
+                assert_eq!(b.leaves[0].d, 0.0);
+                assert!(a.leaves[0].d > 0.0);
+            }
+        }
+    }
 }
