@@ -270,7 +270,7 @@ impl<'a> Eval<'a> {
                         rate_static -= v;
                         self.force(child, self.s[j], v)?;
                     }
-                    if self.states || !self.frozen_left(statics, d - offset, dc, dc_at_f) {
+                    if self.states || !self.frozen_left(statics, f, dc, dc_at_f)? {
                         self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
                     }
                     f
@@ -385,27 +385,23 @@ impl<'a> Eval<'a> {
     }
 
     /// Instead of [`Eval::distribute`] where no trial states are wanted: mark the frozen
-    /// members whose deflection `dc` (at the solved force) left the range of their frozen law.
-    /// False (nothing done) where that takes the trial states: a member that is no single
-    /// element, or a solve that ended at a jump.
-    fn frozen_left(&mut self, statics: &[usize], target: f64, dc: &[(f64, f64)], dc_at_f: bool) -> bool {
-        let sum: f64 = dc.iter().map(|x| x.0).sum();
-        if !dc_at_f || (target - sum).abs() > 1e-12 + 1e-12 * target.abs() {
-            return false;
-        }
+    /// members whose deflection at the solved force `f` left the range of their frozen law
+    /// (`dc`: the members' deflections, at f when `dc_at_f`). A frozen law has no jump, so
+    /// what a jump leaves over goes to another member and does not matter here. False (nothing
+    /// done) for a member that is no single element: its states take the long way.
+    fn frozen_left(&mut self, statics: &[usize], f: f64, dc: &[(f64, f64)], dc_at_f: bool) -> Result<bool> {
         for (i, &k) in statics.iter().enumerate() {
-            match &self.m.nodes[k] {
-                Node::Leaf(l) => {
-                    let (l, k_c) = (*l, &self.h.prep[*l]);
-                    if self.frozen && Element::can_freeze(k_c) && !self.m.leaves[l].element.frozen_holds(k_c, dc[i].0) {
-                        self.out.left[l] = true;
-                        self.out.any_left = true;
-                    }
+            let Node::Leaf(l) = &self.m.nodes[k] else { return Ok(false) };
+            let l = *l;
+            if self.frozen && Element::can_freeze(&self.h.prep[l]) {
+                let d = if dc_at_f { dc[i].0 } else { self.deflection_fast(k, f)?.0 };
+                if !self.m.leaves[l].element.frozen_holds(&self.h.prep[l], d) {
+                    self.out.left[l] = true;
+                    self.out.any_left = true;
                 }
-                _ => return false,
             }
         }
-        true
+        Ok(true)
     }
 
     /// Split deflection and rate among the static members of a series at force f: each gets its
@@ -682,7 +678,7 @@ mod tests {
 
     /// Two cars joined by rubber buffer + tube + spring in series, compressed by 20 mm and
     /// committed there (on the rubber's loading curve).
-    fn chain() -> (Model, Layout, History, Vec<f64>) {
+    fn chain(u: f64) -> (Model, Layout, History, Vec<f64>) {
         let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
         let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
         let unload = load.iter().map(|f| 0.3 * f).collect();
@@ -704,28 +700,36 @@ mod tests {
         let mut h = History::initial(&m, 0.0, 1e-9);
         let mut y = vec![0.0; lay.len];
         y[lay.v] = 2.0;
-        y[lay.u] = 0.02;
+        y[lay.u] = u;
         let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
-        rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
-        h.take(&m, &out);
+        // committed there, and settled (a tube that triggers drops to its plateau)
+        for _ in 0..3 {
+            rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+            h.take(&m, &out);
+        }
         (m, lay, h, y)
     }
 
     /// A stage evaluation writes no trial states of the members of a chain, yet gives the same
-    /// derivative, bit for bit, and marks the same frozen members as out of their range.
+    /// derivative, bit for bit, and marks the same frozen members as out of their range: on the
+    /// rubber's loading curve, and with the tube flowing (the series solve ends at its jump).
     #[test]
     fn a_stage_gives_the_derivative_of_a_full_evaluation_without_the_states() {
-        let (m, lay, h, y0) = chain();
-        assert_eq!(h.leaves[0].branch, crate::element::branch::LOADING);
+        use crate::element::{branch, flag};
+        let (m, lay, h, y0) = chain(0.02);
+        assert_eq!(h.leaves[0].branch, branch::LOADING);
+        let (mf, layf, hf, yf) = chain(0.2);
+        assert!(hf.leaves[1].flags & flag::TRIGGERED != 0 && hf.leaves[1].branch == branch::PLASTIC, "{:?}", hf.leaves[1]);
         // a little further along the loading curve (inside its piece), then beyond its next knot
-        for (du, leaves) in [(1e-3, false), (3e-2, true)] {
+        let cases = [(&m, &lay, &h, &y0, 1e-3, false), (&m, &lay, &h, &y0, 3e-2, true), (&mf, &layf, &hf, &yf, 1e-3, false)];
+        for (m, lay, h, y0, du, leaves) in cases {
             let mut y = y0.clone();
             y[lay.u] += du;
             for frozen in [false, true] {
                 let (mut full, mut stage) = (vec![0.0; lay.len], vec![0.0; lay.len]);
-                let (mut a, mut b) = (Scratch::new(&m), Scratch::new(&m));
-                rhs_with(&m, &lay, &h, 0.0, &y, &mut full, &mut a, true, frozen).unwrap();
-                rhs_with(&m, &lay, &h, 0.0, &y, &mut stage, &mut b, false, frozen).unwrap();
+                let (mut a, mut b) = (Scratch::new(m), Scratch::new(m));
+                rhs_with(m, lay, h, 0.0, &y, &mut full, &mut a, true, frozen).unwrap();
+                rhs_with(m, lay, h, 0.0, &y, &mut stage, &mut b, false, frozen).unwrap();
                 let bits = |v: &[f64]| v[..lay.w_rate].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&full), bits(&stage), "du {du} frozen {frozen}");
                 assert_eq!(a.left, b.left, "du {du} frozen {frozen}");
@@ -733,6 +737,9 @@ mod tests {
                 // the stage did not write the members' states
                 assert_eq!(b.leaves[0].d, 0.0);
                 assert!(a.leaves[0].d > 0.0);
+                if h.leaves[1].branch == branch::PLASTIC {
+                    assert_eq!(a.jump[0], Some(1), "the flowing tube takes the jump");
+                }
             }
         }
     }
