@@ -881,7 +881,29 @@ impl Element {
         // would move lies within a few micrometres, and integration noise around rest would
         // otherwise make every step an event
         let dir_changed = ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
-        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || kinks.is_some_and(|c| self.segment(a, c) != self.segment(b, c))
+        ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || kinks.is_some_and(|c| !self.same_piece(a, b, c))
+    }
+
+    /// `self.segment(a, c) == self.segment(b, c)` for two states on the same branch, by
+    /// looking only at the knots between them.
+    #[inline]
+    fn same_piece(&self, a: &LeafState, b: &LeafState, min_change: f64) -> bool {
+        let plastic = a.branch == branch::PLASTIC && b.branch == branch::PLASTIC;
+        match self {
+            Element::Rubber(r) if a.branch == b.branch => match r.curve_of(a.branch) {
+                Some(curve) => curve.same_piece(a.d.clamp(0.0, r.stroke), b.d.clamp(0.0, r.stroke), min_change),
+                None => true,
+            },
+            Element::Tube { plateau, .. } if plastic => plateau.same_piece(a.p, b.p, min_change),
+            Element::Body { curve, .. } if plastic => curve.same_piece(a.d, b.d, min_change),
+            // elastic: no knots (segment 0)
+            Element::Tube { .. } | Element::Body { .. } if a.branch != branch::PLASTIC && b.branch != branch::PLASTIC => true,
+            Element::Rubber(_) | Element::Tube { .. } | Element::Body { .. } | Element::Hydraulic { .. } => {
+                self.segment(a, min_change) == self.segment(b, min_change)
+            }
+            // no curve with knots
+            _ => true,
+        }
     }
 
     /// Where between two trial states `a` (in the committed regime of `c`) and `b` (in another)

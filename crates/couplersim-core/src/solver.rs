@@ -675,8 +675,10 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
         attempts += 1;
         st.freeze = freeze;
         let mut err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
-        let mut switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
-            .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
+        // the elements and cars that end the step in another regime, if any, and a switch is to
+        // be located
+        let locate = o.locate_events && hs > o.event_tol && tiny_events < 40;
+        let mut switch = if locate { Watch::changed(m, &hist, &st.end, o.kinks()) } else { None };
         // a stage that took an element out of its committed regime while the step's end shows
         // no switch of it (it came back, or the switch lies beyond the step): its frozen law
         // was not its law there, so the step is taken again with the ordinary laws
@@ -684,8 +686,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             st.freeze = false;
             stats.unfrozen_steps += 1;
             err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
-            switch = (o.locate_events && hs > o.event_tol && tiny_events < 40 && regime_changed(m, &hist, &st.end, o.kinks()))
-                .then(|| Watch::of(m, &hist, &st.end, o.kinks()));
+            switch = if locate { Watch::changed(m, &hist, &st.end, o.kinks()) } else { None };
         }
         // a switch to locate, and whether the state there can come from the step's interpolant:
         // with Dormand–Prince (whose continuous extension is of the order of its steps; RK4's

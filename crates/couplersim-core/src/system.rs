@@ -551,6 +551,12 @@ impl Watch {
         w.ifaces.dedup();
         w
     }
+
+    /// [`Watch::of`], None when nothing switched.
+    pub fn changed(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>) -> Option<Watch> {
+        let w = Watch::of(m, h, end, kinks);
+        (!w.leaves.is_empty() || !w.cars.is_empty()).then_some(w)
+    }
 }
 
 /// Evaluate only the watched interfaces at (t, y) and tell whether any watched element or car

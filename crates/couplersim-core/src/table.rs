@@ -122,6 +122,14 @@ impl Table {
         kinks_before(&self.bend, self.seg(x) + 1, min_change)
     }
 
+    /// Do x and x2 lie on the same piece of [`Table::kink_seg`] (no kink between them)?
+    /// The same answer as comparing the two indices, without counting kinks from the start.
+    #[inline]
+    pub fn same_piece(&self, x: f64, x2: f64, min_change: f64) -> bool {
+        let (a, b) = (self.seg(x), self.seg(x2));
+        a == b || !self.bend[a.min(b) + 1..=a.max(b)].iter().any(|&k| k > min_change)
+    }
+
     /// Index i of the segment [x_i, x_{i+1}] used for x (end segments extrapolate).
     #[inline]
     pub fn seg(&self, x: f64) -> usize {
@@ -456,6 +464,15 @@ mod tests {
         assert_eq!(t.bends(), &[0.0, 0.75, 0.0]);
         assert_eq!((t.kink_seg(0.5, 0.0), t.kink_seg(2.0, 0.0)), (0, 1));
         assert_eq!((t.kink_seg(0.5, 0.8), t.kink_seg(2.0, 0.8)), (0, 0));
+        // same_piece agrees with comparing the pieces, for every pair of points and threshold
+        let xs = [-1.0, 0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 9.0];
+        for c in [0.0, 0.5, 0.8] {
+            for &a in &xs {
+                for &b in &xs {
+                    assert_eq!(t.same_piece(a, b, c), t.kink_seg(a, c) == t.kink_seg(b, c), "{a} {b} {c}");
+                }
+            }
+        }
         // a straight line sampled at several knots has no kink
         let line = Table::new(vec![0.0, 1.0, 2.0, 4.0], vec![1.0, 3.0, 5.0, 9.0], "line").unwrap();
         assert!(line.bends().iter().all(|&b| b.abs() < 1e-15));
