@@ -243,16 +243,13 @@ impl Recorder {
         o.car_friction.extend_from_slice(&sc.friction_force);
         o.iface_force.extend_from_slice(&sc.iface_force);
         o.iface_defl.extend_from_slice(&sc.iface_defl);
-        let mut stored = 0.0;
-        for (l, s) in sc.leaves.iter().enumerate() {
-            let e = m.leaves[l].element.stored_energy(s);
-            stored += e;
-            o.elem_defl.push(s.d);
-            o.elem_force.push(s.f);
-            o.elem_branch.push(s.branch as f64);
-            o.elem_work.push(Self::leaf_work(m, lay, y, sc, l));
-            o.elem_stored.push(e);
-        }
+        o.elem_defl.extend(sc.leaves.iter().map(|s| s.d));
+        o.elem_force.extend(sc.leaves.iter().map(|s| s.f));
+        o.elem_branch.extend(sc.leaves.iter().map(|s| s.branch as f64));
+        o.elem_work.extend((0..sc.leaves.len()).map(|l| Self::leaf_work(m, lay, y, sc, l)));
+        let first = o.elem_stored.len();
+        o.elem_stored.extend(m.leaves.iter().zip(&sc.leaves).map(|(leaf, s)| leaf.element.stored_energy(s)));
+        let stored: f64 = o.elem_stored[first..].iter().sum();
         let e = self.energies(m, lay, y, sc);
         let o = &mut self.out;
         o.e_kinetic.push(e[0]);
