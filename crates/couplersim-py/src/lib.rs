@@ -221,22 +221,30 @@ fn simulate_many_json<'py>(py: Python<'py>, models_json: Vec<String>, options_js
     let done = AtomicBool::new(false);
     let mut interrupt: Option<PyErr> = None;
     let outcome = py.allow_threads(|| {
+        // the runs go on in a thread of their own: this (the main) thread delivers Ctrl-C
+        // meanwhile, as only the main thread runs Python's signal handlers. It is woken when
+        // the runs are done (a plain sleep would hold up the return).
+        let main = std::thread::current();
         std::thread::scope(|s| {
-            // a watcher delivers Ctrl-C while the workers run
-            s.spawn(|| {
-                while !done.load(Ordering::Relaxed) {
-                    std::thread::sleep(SIGNAL_CHECK);
-                    if let Err(e) = Python::with_gil(|py| py.check_signals()) {
-                        interrupt = Some(e);
-                        cancel.store(true, Ordering::Relaxed);
-                        break;
-                    }
-                }
-            });
             // without `full`, the runs keep no time series (and evaluate no output samples)
-            let r = catch_unwind(AssertUnwindSafe(|| couplersim_core::simulate_many(&specs, &opts, threads, &cancel, full)));
-            done.store(true, Ordering::Relaxed);
-            r
+            let batch = s.spawn(|| {
+                let r = catch_unwind(AssertUnwindSafe(|| couplersim_core::simulate_many(&specs, &opts, threads, &cancel, full)));
+                done.store(true, Ordering::Release);
+                main.unpark();
+                r
+            });
+            while !done.load(Ordering::Acquire) {
+                std::thread::park_timeout(SIGNAL_CHECK);
+                if done.load(Ordering::Acquire) {
+                    break;
+                }
+                if let Err(e) = Python::with_gil(|py| py.check_signals()) {
+                    interrupt = Some(e);
+                    cancel.store(true, Ordering::Relaxed);
+                    break;
+                }
+            }
+            batch.join().unwrap_or_else(|p| Err(p))
         })
     });
     if let Some(e) = interrupt {
