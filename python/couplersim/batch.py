@@ -133,11 +133,12 @@ def simulate_many(
     grows with the number of runs and ``output_dt``). Without it only the summaries are
     kept, and the output samples inside the steps are not even evaluated (the heavy
     collision at a 1 ms grid costs a quarter less). The runs are the same bit for bit either
-    way (steps, energies, final state, events); the peaks are then taken over the committed
-    states and the states just before each located switch (where force peaks lie: a
-    buffer's reversal, a tube's trigger force), not over the output samples too. Peak forces
-    come out the same; a car's peak acceleration can be lower where it peaks inside a step
-    (by up to 0.3 % on the heavy collision at rtol 1e-3).
+    way (steps, energies, final state, events). The peaks (forces, accelerations, interface
+    deflections) are then taken over the committed states and the states just before each
+    located switch, not over the output samples too: a force that peaks at a switch (a
+    buffer's reversal, a tube's trigger force) comes out the same, one that peaks inside a
+    step can come out lower (a car's peak acceleration: by up to 0.3 % on the heavy
+    collision at rtol 1e-3; a spring contact, a damper at its highest speed).
 
     Each entry is a :class:`BatchRun` (``summary``, and ``result`` with ``full=True``) or a
     :class:`BatchError` (``index``, ``error``, ``message``, ``exception``) for a run that

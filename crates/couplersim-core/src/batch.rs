@@ -100,19 +100,28 @@ mod tests {
         }
     }
 
+    /// Without series a run evaluates no output samples: the same run (energies, final state,
+    /// steps), fewer evaluations, and peaks over the step ends only. The spring's force peaks
+    /// inside a step (no switch there), so the peak can come out a little lower.
     #[test]
     fn a_batch_of_summaries_drops_the_time_series_and_keeps_the_summary() {
         let specs: Vec<ModelSpec> = (1..=4).map(|i| spring_case(i as f64, 20_000.0)).collect();
-        let o = Options { method: Method::Rk4, dt: 1e-4, t_end: 0.2, output_dt: Some(1e-3), ..Default::default() };
+        // samples at 1 ms fall inside the 0.3 ms steps
+        let o = Options { method: Method::Rk4, dt: 3e-4, t_end: 0.2, output_dt: Some(1e-3), ..Default::default() };
         let cancel = AtomicBool::new(false);
         let full = simulate_many(&specs, &o, 2, &cancel, true);
         let lean = simulate_many(&specs, &o, 2, &cancel, false);
         for (f, l) in full.iter().zip(&lean) {
             let (f, l) = (f.as_ref().unwrap(), l.as_ref().unwrap());
             assert!(f.n_samples() > 100 && l.n_samples() == 0 && l.car_v.is_empty() && l.elem_force.is_empty());
-            assert_eq!(format!("{:?}", f.summary), format!("{:?}", l.summary));
             assert_eq!(f.car_names, l.car_names);
-            assert_eq!(f.stats.steps, l.stats.steps);
+            assert_eq!((f.stats.steps, f.events.len()), (l.stats.steps, l.events.len()));
+            assert!(l.stats.rhs_evaluations + 100 < f.stats.rhs_evaluations, "{} vs {}", l.stats.rhs_evaluations, f.stats.rhs_evaluations);
+            let (fs, ls) = (f.summary(), l.summary());
+            assert_eq!((fs.balance_error, fs.final_kinetic_j, fs.absorbed_couplers_j), (ls.balance_error, ls.final_kinetic_j, ls.absorbed_couplers_j));
+            assert_eq!(fs.cars[0].final_speed_mps, ls.cars[0].final_speed_mps);
+            let (pf, pl) = (fs.interfaces[0].peak_force_n, ls.interfaces[0].peak_force_n);
+            assert!(pl <= pf && pl > pf * (1.0 - 1e-3), "peak {pl} vs {pf} with samples");
         }
     }
 

@@ -1369,7 +1369,7 @@ impl Rubber {
             1
         } else if h < hc {
             -1
-        } else if d == h && c.rate.abs() > REVERSAL_DEADBAND && sgn(c.rate) != c.dir {
+        } else if d == h && c.dir != 0 && c.rate.abs() > REVERSAL_DEADBAND && sgn(c.rate) == -c.dir {
             // at a committed point where the motion has turned (a step that located the turn
             // ended there), the path is that of the new direction already, from this turning
             // point: the settle that follows the step commits it, and the next step need not

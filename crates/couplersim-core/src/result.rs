@@ -139,6 +139,12 @@ impl SimResult {
     }
 }
 
+/// Has a run that is at time t reached its end t_end (to a picosecond per second)? The
+/// step loop ends there, and the recorder records the final state there.
+pub(crate) fn reached_end(t: f64, t_end: f64) -> bool {
+    t >= t_end - 1e-12 * t_end.max(1.0)
+}
+
 pub(crate) struct Recorder {
     out: SimResult,
     /// keep the time series (else only the first and the last state are recorded, for the
@@ -304,7 +310,7 @@ impl Recorder {
         let e = self.energies(m, lay, y, sc);
         self.max_balance = self.max_balance.max(e[5].abs());
         let eps = 1e-12 * t.abs().max(1.0);
-        let at_end = t >= self.t_end - eps;
+        let at_end = reached_end(t, self.t_end);
         if !self.series {
             if at_end {
                 self.record(m, lay, t, y, sc);

@@ -13,7 +13,7 @@
 use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
-use crate::result::{Event, Recorder, SimResult, SolverStats};
+use crate::result::{reached_end, Event, Recorder, SimResult, SolverStats};
 use crate::system::{rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
 
@@ -595,12 +595,13 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
 /// [`simulate`], with `series = false` keeping only the summary, statistics and events (no
 /// time series, as [`SimResult::without_series`]): the output samples inside the steps are
 /// then not evaluated at all, which saves a quarter of the heavy collision's cost at a 1 ms
-/// grid. The run itself (steps, energies, final state, events) is the same bit for bit; the
-/// peaks are those of the committed states and of the states just before each located
-/// switch, which is where the forces of buffers and tubes peak (a reversal, a trigger). They
-/// can come out lower than with samples only where a quantity peaks inside a step: a car's
-/// acceleration (by up to 0.3 % on the heavy collision at rtol 1e-3), a damper's force at
-/// its highest speed. `max_abs_balance_error` is then over the committed states.
+/// grid. The run itself (steps, energies, final state, events) is the same bit for bit. The
+/// peaks (forces, accelerations, interface deflections) are then those of the committed
+/// states and of the states just before each located switch: a force that peaks at a switch
+/// (a buffer's reversal, a tube's trigger) comes out the same, one that peaks inside a step
+/// can come out lower (a car's acceleration: by up to 0.3 % on the heavy collision at rtol
+/// 1e-3; a spring contact or a damper at its highest speed). `max_abs_balance_error` is then
+/// over the committed states.
 pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
     o.validate()?;
     let start = std::time::Instant::now();
@@ -657,7 +658,9 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
     let mut tiny_events = 0u32;
     let mut next_report = 0u64;
     let t_end = o.t_end;
-    while t < t_end * (1.0 - 1e-14) {
+    // the run ends where the recorder records its final state: a step that a located switch
+    // ends just short of t_end is the last one, not followed by one of a picosecond
+    while !reached_end(t, t_end) {
         if attempts >= o.max_steps {
             return Err(SimError::TooManySteps { time_s: t, steps: attempts });
         }

@@ -5,9 +5,11 @@ mod common;
 use common::*;
 use couplersim_core::*;
 
-/// Steps (from the time series of a run with `output_dt: None`) shorter than `width` s.
+/// Steps (from the time series of a run with `output_dt: None`) shorter than `width` s, but
+/// the last (cut to end at t_end).
 fn steps_shorter_than(r: &SimResult, width: f64) -> Vec<f64> {
-    r.time.windows(2).filter(|w| w[1] - w[0] < width).map(|w| w[0]).collect()
+    let n = r.time.len().saturating_sub(1);
+    r.time.windows(2).take(n.saturating_sub(1)).filter(|w| w[1] - w[0] < width).map(|w| w[0]).collect()
 }
 
 fn dopri_loose(t_end: f64) -> Options {
