@@ -326,28 +326,45 @@ fn regime_changed(m: &Model, hist: &History, end: &Scratch, kinks: Option<f64>) 
 }
 
 /// The states of the watched elements and the speeds of the watched cars at one end of the
-/// bracket of a switch, at `at` (s from the step start).
+/// bracket of a switch, at `at` (s from the step start), in the order of the watch's lists.
 struct BracketEnd {
     at: f64,
     leaves: Vec<LeafState>,
     v: Vec<f64>,
-    /// at a probe: the force of each watched interface and of each of its elements, in the
-    /// order of [`Watch::ifaces`] (the peaks just before a switch, see [`locate_switch`])
+    /// at a probe: the interfaces it evaluated, and the force of each and of each of its
+    /// elements, in that order (the peaks just before a switch, see [`locate_switch`])
+    ifaces: Vec<usize>,
     forces: Vec<f64>,
 }
 
 impl BracketEnd {
     fn of(at: f64, w: &Watch, lay: &Layout, leaves: &[LeafState], y: &[f64]) -> BracketEnd {
-        BracketEnd { at, leaves: w.leaves.iter().map(|&l| leaves[l]).collect(), v: w.cars.iter().map(|c| y[lay.v + c.0]).collect(), forces: Vec::new() }
+        let v = w.cars.iter().map(|c| y[lay.v + c.0]).collect();
+        BracketEnd { at, leaves: w.leaves.iter().map(|&l| leaves[l]).collect(), v, ifaces: Vec::new(), forces: Vec::new() }
     }
 
     fn probe(at: f64, m: &Model, w: &Watch, lay: &Layout, sc: &Scratch, y: &[f64]) -> BracketEnd {
         let mut end = BracketEnd::of(at, w, lay, &sc.leaves, y);
+        end.ifaces.clone_from(&w.ifaces);
         for &i in &w.ifaces {
             end.forces.push(sc.iface_force[i]);
             end.forces.extend(m.interfaces[i].leaves.iter().map(|&l| sc.leaves[l].f));
         }
         end
+    }
+
+    /// Keep the entries of the watched elements and cars that `narrow` (a part of `w`) keeps.
+    fn narrow_to(&mut self, w: &Watch, narrow: &Watch) {
+        let mut k = 0;
+        self.leaves.retain(|_| {
+            k += 1;
+            narrow.leaves.contains(&w.leaves[k - 1])
+        });
+        let mut k = 0;
+        self.v.retain(|_| {
+            k += 1;
+            narrow.cars.iter().any(|c| c.0 == w.cars[k - 1].0)
+        });
     }
 }
 
@@ -403,6 +420,9 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
     }
     let mut lo = BracketEnd::of(0.0, w, lay, &hist.leaves, y);
     let mut hi = BracketEnd::of(hs, w, lay, &st.end.leaves, &st.y_new);
+    // the elements and cars still in question: once a probe finds a switch, only those that
+    // have switched there (the first switch is one of theirs)
+    let mut cur = std::borrow::Cow::Borrowed(w);
     // bracket widths before the last rounds
     let mut widths = [f64::INFINITY; ROUNDS_TO_HALVE];
     let mut last_guess = f64::NAN;
@@ -412,7 +432,7 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
         let bisect = before > 0.5 * widths[0];
         widths.rotate_left(1);
         widths[ROUNDS_TO_HALVE - 1] = before;
-        let guess = if bisect { None } else { predict_switch(m, hist, w, &lo, &hi) };
+        let guess = if bisect { None } else { predict_switch(m, hist, &cur, &lo, &hi) };
         let probes = match guess {
             // two guesses in a row that agree to the width: close the bracket around them
             Some(p) if (p - last_guess).abs() < width => [Some(p + 0.5 * CLOSE * width), Some(p - 0.5 * CLOSE * width)],
@@ -430,10 +450,16 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
             // kept inside the bracket
             let x = x.clamp(lo.at + 0.01 * width, hi.at - 0.01 * width);
             st.interpolate(x / hs, hs, y, f0, Some(&needed));
-            let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, w)?;
-            let end = BracketEnd::probe(x, m, w, lay, &st.stage, &st.ytmp);
+            let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, &cur)?;
+            let end = BracketEnd::probe(x, m, &cur, lay, &st.stage, &st.ytmp);
             if changed {
                 hi = end;
+                let narrow = cur.switched_at(m, lay, hist, &st.ytmp, &st.stage);
+                if narrow.leaves.len() < cur.leaves.len() || narrow.cars.len() < cur.cars.len() {
+                    lo.narrow_to(&cur, &narrow);
+                    hi.narrow_to(&cur, &narrow);
+                    cur = std::borrow::Cow::Owned(narrow);
+                }
             } else {
                 lo = end;
                 // the switch lies beyond this probe: one before it would tell nothing
@@ -720,7 +746,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             // step's interpolant, and end the step there
             let width = o.event_tol.max(1e-4 * hs);
             let (before, hi) = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
-            rec.track_force_peaks(m, &watch.ifaces, &before.forces);
+            rec.track_force_peaks(m, &before.ifaces, &before.forces);
             // the step ends a little past the interpolant's switch; should the switch not show
             // there yet, the step is accepted as it is and the next one finds it at once. A
             // step that already ends there is kept.

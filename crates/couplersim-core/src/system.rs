@@ -552,11 +552,37 @@ impl Watch {
         w
     }
 
+    /// The part of this watch that is in another regime than committed at a probe: `out` and
+    /// y as [`watch_changed`] left them there.
+    pub fn switched_at(&self, m: &Model, lay: &Layout, h: &History, y: &[f64], out: &Scratch) -> Watch {
+        let mut w = Watch { kinks: self.kinks, ..Default::default() };
+        for &l in &self.leaves {
+            if m.leaves[l].element.regime_differs(&out.leaves[l], &h.leaves[l], self.kinks) {
+                w.leaves.push(l);
+                w.ifaces.push(m.leaves[l].interface);
+            }
+        }
+        for (j, adj) in &self.cars {
+            if car_mode(m, h, *j, pushing_force(m, *j, adj, out), y[lay.v + j]).0 != h.modes[*j] {
+                w.ifaces.extend(adj);
+                w.cars.push((*j, adj.clone()));
+            }
+        }
+        w.ifaces.sort_unstable();
+        w.ifaces.dedup();
+        w
+    }
+
     /// [`Watch::of`], None when nothing switched.
     pub fn changed(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>) -> Option<Watch> {
         let w = Watch::of(m, h, end, kinks);
         (!w.leaves.is_empty() || !w.cars.is_empty()).then_some(w)
     }
+}
+
+/// The force of the interfaces `adj` on car j, as evaluated into `out`.
+fn pushing_force(m: &Model, j: usize, adj: &[usize], out: &Scratch) -> f64 {
+    adj.iter().map(|&i| if m.interfaces[i].front == Some(j) { out.iface_force[i] } else { -out.iface_force[i] }).sum()
 }
 
 /// Evaluate only the watched interfaces at (t, y) and tell whether any watched element or car
@@ -580,8 +606,7 @@ pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy
         }
     }
     for (j, adj) in &w.cars {
-        let fc: f64 = adj.iter().map(|&i| if m.interfaces[i].front == Some(*j) { out.iface_force[i] } else { -out.iface_force[i] }).sum();
-        if car_mode(m, h, *j, fc, y[lay.v + j]).0 != h.modes[*j] {
+        if car_mode(m, h, *j, pushing_force(m, *j, adj, out), y[lay.v + j]).0 != h.modes[*j] {
             return Ok(true);
         }
     }

@@ -68,3 +68,29 @@ fn a_hydraulic_buffer_at_rest_breaks_away_once() {
     assert!(s.max_abs_balance_error < 1e-5, "balance {}", s.max_abs_balance_error);
     assert!(s.elements[1].max_deflection_m > 0.01, "the buffer strokes: {}", s.elements[1].max_deflection_m);
 }
+
+/// Three cars in free flight, each towards the wall through its own gap, the contacts 50 µs
+/// apart (inside one step): each contact is located at its own exact time gap/v, in order,
+/// however the location narrows its search to the first one.
+#[test]
+fn switches_close_together_are_each_located_at_their_time() {
+    let v = 2.0;
+    let gaps = [0.0102, 0.0100, 0.0101];
+    let spec = ModelSpec {
+        name: "three gaps".into(),
+        gravity: 9.81,
+        cars: (0..3).map(|i| car(&format!("c{i}"), 30_000.0, v)).collect(),
+        friction: Default::default(),
+        interfaces: (0..3).map(|i| iface(&format!("w{i}"), &format!("c{i}"), WALL, el("gap", ElementKind::Gap { gap: gaps[i], k: 2e7 }))).collect(),
+    };
+    for opts in [dopri_loose(0.02), dopri(1e-6, 0.02), rk4(2e-3, 0.02)] {
+        let r = run(&spec, &opts).unwrap();
+        let contacts: Vec<&Event> = r.events.iter().filter(|e| e.kind == "contact").collect();
+        assert_eq!(contacts.len(), 3, "{:?}", r.events);
+        for (k, i) in [1, 2, 0].into_iter().enumerate() {
+            let e = contacts[k];
+            assert_eq!(e.location, format!("w{i}/gap"), "order: {contacts:?}");
+            assert!((e.time_s - gaps[i] / v).abs() < 1e-6, "{:?} {}: {} vs {}", opts.method, e.location, e.time_s, gaps[i] / v);
+        }
+    }
+}
