@@ -132,7 +132,7 @@ def simulate_many(
     ``full``: also return each run's full :class:`~couplersim.Result` (time series; memory
     grows with the number of runs and ``output_dt``). Without it only the summaries are
     kept, and the output samples inside the steps are not even evaluated (the heavy
-    collision at a 1 ms grid costs a quarter less). The runs are the same bit for bit either
+    collision at a 1 ms grid costs a third less). The runs are the same bit for bit either
     way (steps, energies, final state, events). The peaks (forces, accelerations, interface
     deflections) are then taken over the committed states and the states just before each
     located switch, not over the output samples too: a force that peaks at a switch (a

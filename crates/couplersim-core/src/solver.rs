@@ -7,7 +7,8 @@
 //! of a curve) differs at the end of a step, the switch is located on the step's interpolant
 //! and the step ends just past it, so the next step starts on the new branch. Dormand–Prince
 //! stages use the elements' frozen laws (the committed regime continued smoothly, see
-//! [`crate::element::Element::frozen_force`]): when only such elements switched, the state
+//! [`crate::element::Element::frozen_force`]; a hydraulic buffer at rest stays at rest in
+//! them, see [`crate::element::Element::rests`]): when only rubbers switched, the state
 //! there is the step's continuous extension; otherwise, and always with RK4, the step is taken
 //! again up to the switch.
 use crate::element::{flag, Element, LeafState};
@@ -620,7 +621,7 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
 
 /// [`simulate`], with `series = false` keeping only the summary, statistics and events (no
 /// time series, as [`SimResult::without_series`]): the output samples inside the steps are
-/// then not evaluated at all, which saves a quarter of the heavy collision's cost at a 1 ms
+/// then not evaluated at all, which saves a third of the heavy collision's cost at a 1 ms
 /// grid. The run itself (steps, energies, final state, events) is the same bit for bit. The
 /// peaks (forces, accelerations, interface deflections) are then those of the committed
 /// states and of the states just before each located switch: a force that peaks at a switch
