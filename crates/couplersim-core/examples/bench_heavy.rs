@@ -4,7 +4,7 @@
 //! median wall time, the solver counters, the time per rhs evaluation and the energy figures.
 //!
 //! Usage: cargo run --release --example bench_heavy -- MODEL.json [N] [dopri5|rk4|both]
-//! Environment: RTOL sets the dopri5 rtol (default 1e-3), RK4_DT=seconds the RK4 step (default 4e-4),
+//! Environment: RTOL sets the dopri5 rtol (default 1e-3), H_MAX its largest step, RK4_DT=seconds the RK4 step (default 4e-4),
 //! KINK_MIN sets kink_min_change (default: automatic), NO_KINKS=1 runs with locate_kinks = false, NO_EVENTS=1 with locate_events = false,
 //! SUMMARY=1 keeps only the summary (no time series: `simulate_with(.., false, ..)`, as a batch of summaries).
 use couplersim_core::*;
@@ -23,7 +23,8 @@ fn main() {
     let mut cases = Vec::new();
     if which != "rk4" {
         let rtol: f64 = std::env::var("RTOL").ok().map(|s| s.parse().expect("RTOL")).unwrap_or(1e-3);
-        cases.push(("dopri5", Options { method: Method::Dopri5, rtol, atol: 1e-9, ..base.clone() }));
+        let h_max: f64 = std::env::var("H_MAX").ok().map(|s| s.parse().expect("H_MAX")).unwrap_or(Options::default().h_max);
+        cases.push(("dopri5", Options { method: Method::Dopri5, rtol, atol: 1e-9, h_max, ..base.clone() }));
     }
     if which != "dopri5" {
         let dt: f64 = std::env::var("RK4_DT").ok().map(|s| s.parse().expect("RK4_DT")).unwrap_or(4e-4);
