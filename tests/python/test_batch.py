@@ -11,7 +11,7 @@ import pytest
 import couplersim as cs
 from couplersim.batch import BatchError, BatchRun
 
-from conftest import wall_model
+from conftest import interrupted_within, wall_model
 
 T_END = 0.5
 DATA = Path(__file__).parent / "data" / "cli"
@@ -145,20 +145,7 @@ def test_empty_input_and_bad_arguments() -> None:
 
 
 def test_ctrl_c_interrupts_a_batch() -> None:
-    import os
-    import signal
-    import threading
-    import time
-
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t0 = time.perf_counter()
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            # takes ~20 s if not interrupted
-            cs.simulate_many([wall_model(), wall_model()], threads=2, solver="rk4", dt=1e-7, t_end=3.0)
-    finally:
-        timer.cancel()
-    assert time.perf_counter() - t0 < 3.0
+    # takes ~20 s if not interrupted
+    interrupted_within(3.0, lambda: cs.simulate_many([wall_model(), wall_model()], threads=2, solver="rk4", dt=1e-7, t_end=3.0))
     # the extension still works, and a batch returns as soon as its runs are done
     assert isinstance(cs.simulate_many([wall_model()], t_end=0.01)[0], BatchRun)

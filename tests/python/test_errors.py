@@ -10,7 +10,7 @@ import pytest
 
 import couplersim as cs
 
-from conftest import wall_model
+from conftest import interrupted_within, wall_model
 
 
 def test_exception_hierarchy() -> None:
@@ -163,16 +163,5 @@ def test_core_panic_becomes_an_exception() -> None:
 
 
 def test_ctrl_c_interrupts_a_run() -> None:
-    import os
-    import signal
-
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t0 = time.perf_counter()
-    timer.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            # takes ~10 s if not interrupted
-            cs.simulate(wall_model(), solver="rk4", dt=1e-7, t_end=3.0)
-    finally:
-        timer.cancel()
-    assert time.perf_counter() - t0 < 3.0
+    # takes ~10 s if not interrupted
+    interrupted_within(3.0, lambda: cs.simulate(wall_model(), solver="rk4", dt=1e-7, t_end=3.0))

@@ -707,8 +707,8 @@ mod tests {
         NodeSpec::Element(ElementSpec { name: name.into(), category: Category::Coupler, model })
     }
 
-    /// Two cars joined by rubber buffer + tube + spring in series, compressed by 20 mm and
-    /// committed there (on the rubber's loading curve).
+    /// Two cars joined by rubber buffer + tube + spring in series, compressed by `u` (m) and
+    /// committed there (at 20 mm on the rubber's loading curve; at 0.2 m with the tube flowing).
     fn chain(u: f64) -> (Model, Layout, History, Vec<f64>) {
         let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
         let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];

@@ -224,13 +224,7 @@ fn shear_bolt_fracture_time_and_release() {
 #[test]
 fn hydraulic_buffer_with_breakaway_matches_ode_solution() {
     let (m, v0, f0, c) = (81_100.0, 2.0 / 3.6 * 2.0, 100e3, 4e5);
-    let hyd = ElementKind::HydraulicBuffer {
-        stroke: vec![0.0, 0.5],
-        velocity: vec![0.0, 1.0, 2.0],
-        force: vec![vec![f0, f0], vec![f0 + c, f0 + c], vec![f0 + 2.0 * c, f0 + 2.0 * c]],
-        return_damping: 1e5,
-        extrapolation: couplersim_core::element::Extrapolation::Linear,
-    };
+    let hyd = hydraulic_linear(f0, c);
     let k = 1e10;
     let spec = into_wall(m, v0, NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k }), el("hydraulic", hyd)]));
     let ts = m / c * (1.0 + c * v0 / f0).ln();

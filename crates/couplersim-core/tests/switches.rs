@@ -48,13 +48,7 @@ fn a_rubber_buffer_turning_is_one_switch_not_two() {
 #[test]
 fn a_hydraulic_buffer_at_rest_breaks_away_once() {
     let (m, v0, f0, c) = (40_000.0, 3.0, 200e3, 4e5);
-    let hyd = ElementKind::HydraulicBuffer {
-        stroke: vec![0.0, 0.5],
-        velocity: vec![0.0, 1.0, 2.0],
-        force: vec![vec![f0, f0], vec![f0 + c, f0 + c], vec![f0 + 2.0 * c, f0 + 2.0 * c]],
-        return_damping: 1e5,
-        extrapolation: couplersim_core::element::Extrapolation::Linear,
-    };
+    let hyd = hydraulic_linear(f0, c);
     let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), el("hydraulic", hyd)]));
     let opts = dopri_loose(0.05);
     let r = run(&spec, &opts).unwrap();

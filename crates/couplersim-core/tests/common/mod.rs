@@ -64,6 +64,18 @@ pub fn tube(name: &str, trigger: f64, plateau: f64, stroke: f64) -> NodeSpec {
     )
 }
 
+/// A hydraulic buffer with breakaway force f0 and damping c: F = f0 + c·v at any stroke up to
+/// 0.5 m (linear beyond the last velocity), returning with 1e5 N·s/m.
+pub fn hydraulic_linear(f0: f64, c: f64) -> ElementKind {
+    ElementKind::HydraulicBuffer {
+        stroke: vec![0.0, 0.5],
+        velocity: vec![0.0, 1.0, 2.0],
+        force: vec![vec![f0, f0], vec![f0 + c, f0 + c], vec![f0 + 2.0 * c, f0 + 2.0 * c]],
+        return_damping: 1e5,
+        extrapolation: couplersim_core::element::Extrapolation::Linear,
+    }
+}
+
 pub fn friction_const(mu: f64) -> std::collections::BTreeMap<String, FrictionSpec> {
     let mut f = std::collections::BTreeMap::new();
     f.insert("brake".to_string(), FrictionSpec { speed: vec![0.0, 100.0], mu: vec![mu, mu], static_mu: None });
