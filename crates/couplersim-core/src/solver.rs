@@ -316,16 +316,6 @@ pub(crate) fn hermite(i: usize, th: f64, h: f64, y0: &[f64], f0: &[f64], y1: &[f
     h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 }
 
-/// Does any element or car end the step in another regime than it started?
-fn regime_changed(m: &Model, hist: &History, end: &Scratch, kinks: Option<f64>) -> bool {
-    for (l, leaf) in m.leaves.iter().enumerate() {
-        if leaf.element.regime_differs(&end.leaves[l], &hist.leaves[l], kinks) {
-            return true;
-        }
-    }
-    end.modes != hist.modes
-}
-
 /// The states of the watched elements and the speeds of the watched cars at one end of the
 /// bracket of a switch, at `at` (s from the step start), in the order of the watch's lists.
 struct BracketEnd {
@@ -451,11 +441,10 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
             // kept inside the bracket
             let x = x.clamp(lo.at + 0.01 * width, hi.at - 0.01 * width);
             st.interpolate(x / hs, hs, y, f0, Some(&needed));
-            let changed = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, &cur)?;
+            let narrow = watch_changed(m, lay, hist, t + x, &st.ytmp, &mut st.err, &mut st.stage, &cur)?;
             let end = BracketEnd::probe(x, m, &cur, lay, &st.stage, &st.ytmp);
-            if changed {
+            if !narrow.is_empty() {
                 hi = end;
-                let narrow = cur.switched_at(m, lay, hist, &st.ytmp, &st.stage);
                 if narrow.leaves.len() < cur.leaves.len() || narrow.cars.len() < cur.cars.len() {
                     lo.narrow_to(&cur, &narrow);
                     hi.narrow_to(&cur, &narrow);
@@ -792,7 +781,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             f0.copy_from_slice(&st.f_new);
             for _ in 0..4 {
                 rhs_part(m, &lay, &hist, t, &y, &mut f0, &mut st.end, true, only, false)?;
-                let moved = st.end.jump.iter().any(|j| j.is_some()) || regime_changed(m, &hist, &st.end, o.kinks()) || forces_moved(&hist, &st.end);
+                let moved = st.end.jump.iter().any(|j| j.is_some()) || Watch::changed(m, &hist, &st.end, o.kinks()).is_some() || forces_moved(&hist, &st.end);
                 if !moved {
                     break;
                 }

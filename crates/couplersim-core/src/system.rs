@@ -552,9 +552,9 @@ impl Watch {
         w
     }
 
-    /// The part of this watch that is in another regime than committed at a probe: `out` and
-    /// y as [`watch_changed`] left them there.
-    pub fn switched_at(&self, m: &Model, lay: &Layout, h: &History, y: &[f64], out: &Scratch) -> Watch {
+    /// The part of this watch that is in another regime than committed at a probe (`out`
+    /// evaluated at y, see [`watch_changed`]).
+    fn switched_at(&self, m: &Model, lay: &Layout, h: &History, y: &[f64], out: &Scratch) -> Watch {
         let mut w = Watch { kinks: self.kinks, ..Default::default() };
         for &l in &self.leaves {
             if m.leaves[l].element.regime_differs(&out.leaves[l], &h.leaves[l], self.kinks) {
@@ -573,10 +573,15 @@ impl Watch {
         w
     }
 
+    /// Has nothing switched?
+    pub fn is_empty(&self) -> bool {
+        self.leaves.is_empty() && self.cars.is_empty()
+    }
+
     /// [`Watch::of`], None when nothing switched.
     pub fn changed(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>) -> Option<Watch> {
         let w = Watch::of(m, h, end, kinks);
-        (!w.leaves.is_empty() || !w.cars.is_empty()).then_some(w)
+        (!w.is_empty()).then_some(w)
     }
 }
 
@@ -585,10 +590,10 @@ fn pushing_force(m: &Model, j: usize, adj: &[usize], out: &Scratch) -> f64 {
     adj.iter().map(|&i| if m.interfaces[i].front == Some(j) { out.iface_force[i] } else { -out.iface_force[i] }).sum()
 }
 
-/// Evaluate only the watched interfaces at (t, y) and tell whether any watched element or car
-/// is in another regime than committed.
+/// Evaluate only the watched interfaces at (t, y) and return the part of the watch that is in
+/// another regime than committed there (empty: none).
 #[allow(clippy::too_many_arguments)]
-pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, w: &Watch) -> Result<bool> {
+pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, w: &Watch) -> Result<Watch> {
     let (head, tail) = dy.split_at_mut(lay.w_rate);
     let ds = &mut head[lay.s..];
     let dw = &mut tail[..lay.w_iface - lay.w_rate];
@@ -600,17 +605,7 @@ pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy
         let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
     }
-    for &l in &w.leaves {
-        if m.leaves[l].element.regime_differs(&out.leaves[l], &h.leaves[l], w.kinks) {
-            return Ok(true);
-        }
-    }
-    for (j, adj) in &w.cars {
-        if car_mode(m, h, *j, pushing_force(m, *j, adj, out), y[lay.v + j]).0 != h.modes[*j] {
-            return Ok(true);
-        }
-    }
-    Ok(false)
+    Ok(w.switched_at(m, lay, h, y, out))
 }
 
 /// Evaluate dy = f(t, y) from the committed history `h`, writing trial states (with the
