@@ -135,6 +135,10 @@ pub struct Prepared {
     frozen_range: (f64, f64),
     /// whether the element has a frozen law in this state ([`Element::can_freeze`])
     freezable: bool,
+    /// an element whose committed regime is a straight elastic line (a spring, an unbroken
+    /// bolt, a tube or a car body below its yield): its frozen law f = k·(d − p), as (p, k)
+    /// ([`Element::frozen_line`])
+    line: Option<(f64, f64)>,
 }
 
 /// A rubber branch from the committed state, with the forces that the inverse law looks up.
@@ -537,6 +541,11 @@ impl Element {
     /// widened by `slack` (m).
     pub fn prepare_frozen(&self, c: &LeafState, min_change: f64, slack: f64) -> Prepared {
         let mut p = self.prepare(c);
+        if let Some((line, (lo, hi))) = self.frozen_line(c, &p) {
+            p.line = Some(line);
+            p.frozen_range = (lo - slack, hi + slack);
+            p.freezable = true;
+        }
         if let Element::Rubber(r) = self {
             let (lo, hi) = r.frozen_range(c, &p, min_change);
             p.frozen_range = (lo - slack, hi + slack);
@@ -553,6 +562,29 @@ impl Element {
             };
         }
         p
+    }
+
+    /// The straight elastic line of a committed state that follows one, as (p, k) with
+    /// f = k·(d − p), and the deflections over which it is the ordinary law: a spring
+    /// everywhere, an unbroken bolt up to its shear force, a tube below its yield force (or
+    /// against its end stop), a car body below the collapse curve (on the curve's first
+    /// segment, which is the line, up to its end). None for any other regime: a plastic flow
+    /// has no inverse to continue, a gap or a crush element no single line through its state.
+    fn frozen_line(&self, c: &LeafState, k_c: &Prepared) -> Option<((f64, f64), (f64, f64))> {
+        let up_to = |p: f64, k: f64, f_max: f64| Some(((p, k), (f64::NEG_INFINITY, p + f_max / k)));
+        match self {
+            Element::LinearSpring { k } => Some(((0.0, *k), (f64::NEG_INFINITY, f64::INFINITY))),
+            Element::Bolt { k, fs, .. } if c.flags & flag::BROKEN == 0 => up_to(0.0, *k, *fs),
+            Element::Tube { k, .. } if c.flags & flag::LIMIT != 0 => Some(((c.p, *k), (f64::NEG_INFINITY, f64::INFINITY))),
+            Element::Tube { k, .. } if c.branch != branch::PLASTIC => up_to(c.p, *k, k_c.y),
+            Element::Body { curve, k_el } if c.branch != branch::PLASTIC => {
+                let (xs, ys) = (curve.xs(), curve.ys());
+                // within the first segment the curve is the line (p = 0 there)
+                let f_max = if c.max_d < xs[1] { ys[1] } else { k_c.y };
+                up_to(k_c.p, *k_el, f_max)
+            }
+            _ => None,
+        }
     }
 
     /// Is the frozen law at deflection `d` still the ordinary one (`k_c` from
@@ -700,6 +732,7 @@ impl Element {
     #[inline]
     pub fn frozen_force(&self, c: &LeafState, k_c: &Prepared, d: f64) -> Option<f64> {
         match self {
+            _ if k_c.line.is_some() => k_c.line.map(|(p, k)| k * (d - p)),
             Element::Rubber(r) if k_c.freezable => r.frozen_force(c, k_c.piece, d),
             _ => None,
         }
@@ -709,6 +742,7 @@ impl Element {
     #[inline]
     pub fn frozen_deflection(&self, c: &LeafState, k_c: &Prepared, f: f64) -> Option<(f64, f64)> {
         match self {
+            _ if k_c.line.is_some() => k_c.line.map(|(p, k)| (p + f / k, 1.0 / k)),
             Element::Rubber(r) if k_c.freezable => r.frozen_deflection(c, k_c.piece, f),
             _ => None,
         }

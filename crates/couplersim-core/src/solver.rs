@@ -7,9 +7,10 @@
 //! of a curve) differs at the end of a step, the switch is located on the step's interpolant
 //! and the step ends just past it, so the next step starts on the new branch. Dormand–Prince
 //! stages use the elements' frozen laws (the committed regime continued smoothly, see
-//! [`crate::element::Element::frozen_force`]; a hydraulic buffer at rest stays at rest in
-//! them, see [`crate::element::Element::rests`]): when only rubbers switched, the state
-//! there is the step's continuous extension; otherwise, and always with RK4, the step is taken
+//! [`crate::element::Element::frozen_force`]: a rubber's branch and piece of curve, the
+//! elastic line of a spring, an unbroken bolt, a tube or a car body below yield; a hydraulic
+//! buffer at rest stays at rest in them, see [`crate::element::Element::rests`]): when only
+//! elements with a frozen law switched, the state there is the step's continuous extension; otherwise, and always with RK4, the step is taken
 //! again up to the switch.
 use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};

@@ -88,3 +88,33 @@ fn switches_close_together_are_each_located_at_their_time() {
         }
     }
 }
+
+/// A car into the wall through a spring and a deformation tube: the tube's trigger is located
+/// on the step's interpolant, with no step taken again (the tube's elastic line is its frozen
+/// law through the stages); only its unloading from the plateau, where a flow stops (no frozen
+/// law), takes its step again, twice: the step that locates the turn of the flow ends inside
+/// the reversal dead band, still on the plateau, and the next one finds the unloading (the
+/// rubber's turn had the same two-step pattern, see above). The closed form of the flow
+/// holds: with the chain's compliance C = 1/k_spring + 1/k_tube, the chain snaps at the trigger
+/// force T, at fixed deflection, to the plateau force Y (the tube jumps to p_J = (T − Y)·C,
+/// dissipating ½·(T² − Y²)·C), then flows at Y to p, where the car stops:
+/// ½·m·v0² = ½·Y²·C + D, D = ½·(T² − Y²)·C + Y·(p − p_J).
+#[test]
+fn a_tube_trigger_is_located_on_the_interpolant() {
+    let (m, v0, k_spring, k_tube, t_trig, y) = (40_000.0, 3.0, 5e7, 2e9, 9e5, 8e5);
+    let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: k_spring }), tube("tube", t_trig, y, 0.4)]));
+    let r = run(&spec, &dopri_loose(0.3)).unwrap();
+    assert_eq!(r.events.iter().filter(|e| e.kind == "tube_triggered").count(), 1);
+    assert_eq!(r.stats.event_steps, 2, "steps taken again up to a switch: {} of {} located", r.stats.event_steps, r.stats.events_located);
+    let e0 = 0.5 * m * v0 * v0;
+    let c = 1.0 / k_spring + 1.0 / k_tube;
+    let d = e0 - 0.5 * y * y * c;
+    let p = (t_trig - y) * c + (d - 0.5 * (t_trig * t_trig - y * y) * c) / y;
+    let s = r.summary();
+    let tube = s.elements.iter().find(|e| e.kind == "deformation_tube").unwrap();
+    assert!(rel(tube.max_deflection_m, p + y / k_tube) < 1e-5, "tube stroke {} vs {}", tube.max_deflection_m, p + y / k_tube);
+    // the couplers' work less what they hold elastic at the end: what the flow dissipated
+    let dissipated = s.absorbed_couplers_j - s.stored_elastic_final_j;
+    assert!(rel(dissipated, d) < 1e-5, "dissipated {dissipated} vs {d}");
+    assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
+}

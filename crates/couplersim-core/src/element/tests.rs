@@ -349,10 +349,63 @@ fn rubber_frozen_law_continues_the_committed_regime() {
         let ordinary = e.trial(&r, d, if d < r.d { -1.0 } else { 1.0 }).branch == branch::NEUTRAL;
         assert_eq!(e.frozen_holds(&k_r, d), ordinary, "{d}");
     }
-    // nothing to continue in the virgin state, and no frozen law for the other kinds
+    // nothing to continue in the virgin state
     assert!(e.frozen_force(&v0(), &e.prepare_frozen(&v0(), 0.05, 0.0), 0.01).is_none());
+}
+
+/// The frozen law of an element on a straight elastic line (spring, unbroken bolt, tube or car
+/// body below yield) is that line: equal to the trial up to where the ordinary law leaves it
+/// (the range ends exactly there, and the trial's regime changes just beyond), continued
+/// beyond, inverted by its inverse. A flowing tube and a broken bolt have none.
+#[test]
+fn a_straight_elastic_line_is_its_own_frozen_law() {
+    // (element, committed state, where the ordinary law leaves the line)
+    let tube = tube_sloped();
+    let flowed = walk_to(&tube, &v0(), 0.03, 30); // triggered, p = 0.03 − Y(p)/k on the sloped plateau
+    let unloaded = walk(&tube, &flowed, &[0.028]);
+    let yield_after = sloped_plateau(flowed.p);
     let b = body();
-    assert!(b.frozen_force(&v0(), &b.prepare_frozen(&v0(), 0.05, 0.0), 0.01).is_none());
+    let crushed = walk_to(&b, &v0(), 0.05, 20);
+    let body_unloaded = walk(&b, &crushed, &[0.045]);
+    let f_crushed = 1e6 + 2e5 * 0.04 / 0.09;
+    let cases: Vec<(&str, Element, LeafState, f64)> = vec![
+        ("spring", el(ElementKind::LinearSpring { k: 2e6 }), v0(), f64::INFINITY),
+        ("bolt", bolt(Some(0.1)), v0(), 5e5 / 1e8),
+        ("tube before its trigger", tube_sloped(), v0(), 1e6 / 1e8),
+        ("tube unloaded after flowing", tube, unloaded, flowed.p + yield_after / 1e8),
+        ("virgin body: the curve's first segment", b.clone(), v0(), 0.01),
+        ("body unloaded after crushing", b, body_unloaded, 0.05),
+    ];
+    for (what, e, c, d_end) in cases {
+        let k_c = e.prepare_frozen(&c, 0.05, 0.0);
+        assert!(Element::can_freeze(&k_c), "{what}");
+        let below = if d_end.is_finite() { d_end - 1e-4 } else { 0.3 };
+        for d in [c.d - 2e-3, c.d + 0.3 * (below - c.d), below] {
+            let f = e.frozen_force(&c, &k_c, d).unwrap();
+            assert_close!(f, e.trial(&c, d, 1.0).f, 1e-12, 1e-6);
+            let (x, compliance) = e.frozen_deflection(&c, &k_c, f).unwrap();
+            assert_close!(x, d, 1e-12, 1e-15);
+            assert!(compliance > 0.0 && compliance.is_finite(), "{what}");
+            assert!(e.frozen_holds(&k_c, d), "{what} at {d}");
+        }
+        if d_end.is_finite() {
+            let beyond = d_end + 1e-4;
+            assert!(!e.frozen_holds(&k_c, beyond) && e.frozen_holds(&k_c, d_end - 1e-12), "{what}");
+            assert!(e.regime_differs(&e.trial(&c, beyond, 1.0), &c, None), "{what}: the ordinary law leaves the line beyond its range");
+            // continued: the same line
+            let line = |d: f64| e.frozen_force(&c, &k_c, d).unwrap();
+            assert_close!(line(beyond) - line(d_end), (line(d_end) - line(d_end - 1e-4)), 1e-9, 1e-6);
+        }
+    }
+    assert_close!(walk(&body(), &crushed, &[0.05]).f, f_crushed, 1e-12, 1e-6);
+    // no straight line to continue
+    let flowing = walk_to(&tube_sloped(), &v0(), 0.03, 30);
+    assert_eq!(flowing.branch, branch::PLASTIC);
+    let broken = walk_to(&bolt(Some(0.1)), &v0(), 0.01, 10);
+    for (e, c) in [(tube_sloped(), flowing), (bolt(Some(0.1)), broken)] {
+        let k_c = e.prepare_frozen(&c, 0.05, 0.0);
+        assert!(!Element::can_freeze(&k_c) && e.frozen_force(&c, &k_c, c.d).is_none());
+    }
 }
 
 #[test]
