@@ -141,6 +141,15 @@ pub struct Prepared {
     line: Option<(f64, f64)>,
 }
 
+impl Prepared {
+    /// The frozen law as a straight line, (p, k) with f = k·(d − p), and the largest force at
+    /// which it is still the ordinary law (see [`Element::frozen_holds`]); None for any other.
+    #[inline]
+    pub fn frozen_line(&self) -> Option<(f64, f64, f64)> {
+        self.line.map(|(p, k)| (p, k, k * (self.frozen_range.1 - p)))
+    }
+}
+
 /// A rubber branch from the committed state, with the forces that the inverse law looks up.
 #[derive(Debug, Clone, Copy, Default)]
 struct RubberPrep {

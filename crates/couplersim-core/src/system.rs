@@ -58,6 +58,44 @@ pub struct SeriesMemo {
     pub hi: f64,
 }
 
+/// A series node of single static elements that all follow frozen laws, straight lines but
+/// for at most one (a rubber): its deflection at force F is δ(F) = p + c·F + d_curved(F). The
+/// stages solve this with one inverse per iteration instead of one per member. Built at each
+/// commit from the members' frozen laws ([`History::take`]).
+#[derive(Debug, Clone, Copy)]
+pub struct FrozenChain {
+    /// the straight members' plastic sets and compliances, summed
+    p: f64,
+    c: f64,
+    /// the member that is no straight line (leaf), if any
+    curved: Option<usize>,
+    /// the largest force at which every straight member is still on its ordinary law
+    f_max: f64,
+}
+
+impl FrozenChain {
+    fn of(m: &Model, prep: &[Prepared], n: usize) -> Option<FrozenChain> {
+        let Node::Series { statics, rates, kinematic: None } = &m.nodes[n] else { return None };
+        if !rates.is_empty() {
+            return None;
+        }
+        let mut ch = FrozenChain { p: 0.0, c: 0.0, curved: None, f_max: f64::INFINITY };
+        for &k in statics {
+            let Node::Leaf(l) = m.nodes[k] else { return None };
+            match prep[l].frozen_line() {
+                Some((p, k, f_max)) => {
+                    ch.p += p;
+                    ch.c += 1.0 / k;
+                    ch.f_max = ch.f_max.min(f_max);
+                }
+                None if Element::can_freeze(&prep[l]) && ch.curved.is_none() => ch.curved = Some(l),
+                None => return None,
+            }
+        }
+        Some(ch)
+    }
+}
+
 /// Committed history: what only an accepted step may change.
 #[derive(Debug, Clone)]
 pub struct History {
@@ -68,6 +106,8 @@ pub struct History {
     /// per leaf: what its law needs from the committed state (Element::prepare_frozen), looked
     /// up once per commit instead of in every trial and inverse of the series solves
     pub prep: Vec<Prepared>,
+    /// per node: its [`FrozenChain`], if it is one
+    pub chains: Vec<Option<FrozenChain>>,
     /// the kinks of the frozen laws and the slack of their ranges (m) (see
     /// [`crate::element::Element::prepare_frozen`])
     pub kink_min_change: f64,
@@ -77,10 +117,12 @@ pub struct History {
 impl History {
     pub fn initial(m: &Model, kink_min_change: f64, frozen_slack: f64) -> History {
         let leaves = vec![LeafState::default(); m.leaves.len()];
+        let prep: Vec<Prepared> = m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare_frozen(c, kink_min_change, frozen_slack)).collect();
         History {
             kink_min_change,
             frozen_slack,
-            prep: m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare_frozen(c, kink_min_change, frozen_slack)).collect(),
+            chains: (0..m.nodes.len()).map(|n| FrozenChain::of(m, &prep, n)).collect(),
+            prep,
             leaves,
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
@@ -94,6 +136,11 @@ impl History {
             // unchanged committed state (bit for bit): its constants stay
             if !same_bits(&self.leaves[l], &end.leaves[l]) {
                 self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change, self.frozen_slack);
+            }
+        }
+        for (n, ch) in self.chains.iter_mut().enumerate() {
+            if matches!(m.nodes[n], Node::Series { .. }) {
+                *ch = FrozenChain::of(m, &self.prep, n);
             }
         }
         self.leaves.copy_from_slice(&end.leaves);
@@ -250,6 +297,8 @@ impl<'a> Eval<'a> {
             Node::Series { statics, rates, kinematic } => {
                 if let Some(k) = kinematic {
                     self.force(*k, d, rate)?
+                } else if let (Some(ch), true) = (self.h.chains[n], self.frozen && !self.states) {
+                    self.chain_force(n, &ch, statics, d)?
                 } else {
                     let offset: f64 = rates.iter().map(|&(_, j)| self.s[j]).sum();
                     // the members' (deflection, compliance); a small stack buffer keeps the
@@ -382,6 +431,50 @@ impl<'a> Eval<'a> {
         }
         self.out.series[n] = SeriesMemo { target, slope: root.slope, lo: root.lo, hi: root.hi };
         Ok((root.x, (root.lo, root.hi), dc_at.to_bits() == root.x.to_bits()))
+    }
+
+    /// [`Eval::series_force`] of a [`FrozenChain`] in a stage (no trial states): the common
+    /// force at total deflection `target`, marking the members whose frozen law has left its
+    /// range there (as [`Eval::frozen_left`]).
+    fn chain_force(&mut self, n: usize, ch: &FrozenChain, statics: &[usize], target: f64) -> Result<f64> {
+        let f = match ch.curved {
+            None => (target - ch.p) / ch.c,
+            Some(l) => {
+                let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
+                let guess = self.h.node_force[n];
+                let memo = self.h.series[n];
+                let x0 = if memo.slope > 0.0 && memo.slope.is_finite() { guess + (target - memo.target) / memo.slope } else { guess };
+                let root = solve_increasing(
+                    |f| match el.frozen_deflection(c, k_c, f) {
+                        Some((d, dc)) => (d + ch.p + ch.c * f - target, dc + ch.c),
+                        None => (f64::NAN, f64::NAN),
+                    },
+                    x0,
+                    1e3_f64.max(0.01 * guess.abs()),
+                    1e-13 + 1e-12 * target.abs(),
+                    1e-9 * guess.abs().max(1e3),
+                    None,
+                );
+                if !root.converged {
+                    return Err(self.fail());
+                }
+                if !el.frozen_holds(k_c, target - ch.p - ch.c * root.x) {
+                    self.out.left[l] = true;
+                    self.out.any_left = true;
+                }
+                root.x
+            }
+        };
+        if f > ch.f_max {
+            for &k in statics {
+                let Node::Leaf(l) = self.m.nodes[k] else { continue };
+                if self.h.prep[l].frozen_line().is_some_and(|(_, _, f_max)| f > f_max) {
+                    self.out.left[l] = true;
+                    self.out.any_left = true;
+                }
+            }
+        }
+        Ok(f)
     }
 
     /// Instead of [`Eval::distribute`] where no trial states are wanted: mark the frozen
@@ -703,8 +796,10 @@ mod tests {
     }
 
     /// Two cars joined by rubber buffer + tube + spring in series, compressed by `u` (m) and
-    /// committed there (at 20 mm on the rubber's loading curve; at 0.2 m with the tube flowing).
-    fn chain(u: f64) -> (Model, Layout, History, Vec<f64>) {
+    /// committed there (at 20 mm on the rubber's loading curve; at 0.2 m with the tube
+    /// flowing), the frozen laws' pieces of curve ending at the knots that bend it by more
+    /// than `kinks` (0: every knot; the curve's bends are 17 to 37 %).
+    fn chain(u: f64, kinks: f64) -> (Model, Layout, History, Vec<f64>) {
         let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
         let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
         let unload = load.iter().map(|f| 0.3 * f).collect();
@@ -723,7 +818,7 @@ mod tests {
         };
         let m = Model::compile(&spec).unwrap();
         let lay = Layout::of(&m);
-        let mut h = History::initial(&m, 0.0, 1e-9);
+        let mut h = History::initial(&m, kinks, 1e-9);
         let mut y = vec![0.0; lay.len];
         y[lay.v] = 2.0;
         y[lay.u] = u;
@@ -737,17 +832,29 @@ mod tests {
     }
 
     /// A stage evaluation writes no trial states of the members of a chain, yet gives the same
-    /// derivative, bit for bit, and marks the same frozen members as out of their range: on the
-    /// rubber's loading curve, and with the tube flowing (the series solve ends at its jump).
+    /// derivative and marks the same frozen members as out of their range: on the rubber's
+    /// loading curve (a chain of frozen laws, solved as one: to rounding), and with the tube
+    /// flowing (no frozen law: bit for bit; the series solve ends at its jump).
     #[test]
     fn a_stage_gives_the_derivative_of_a_full_evaluation_without_the_states() {
         use crate::element::{branch, flag};
-        let (m, lay, h, y0) = chain(0.02);
+        let (m, lay, h, y0) = chain(0.02, 0.0);
         assert_eq!(h.leaves[0].branch, branch::LOADING);
-        let (mf, layf, hf, yf) = chain(0.2);
+        // the whole loading curve one piece: the chain's solve iterates across its knots
+        let (mw, layw, hw, yw) = chain(0.02, 0.5);
+        let (mf, layf, hf, yf) = chain(0.2, 0.0);
         assert!(hf.leaves[1].flags & flag::TRIGGERED != 0 && hf.leaves[1].branch == branch::PLASTIC, "{:?}", hf.leaves[1]);
-        // a little further along the loading curve (inside its piece), then beyond its next knot
-        let cases = [(&m, &lay, &h, &y0, 1e-3, false), (&m, &lay, &h, &y0, 3e-2, true), (&mf, &layf, &hf, &yf, 1e-3, false)];
+        let root = m.interfaces[0].root;
+        assert!(h.chains[root].is_some() && hw.chains[root].is_some() && hf.chains[root].is_none());
+        // a little further along the loading curve (inside its piece), then beyond its next
+        // knot; across knots of a piece; beyond the tube's trigger (its line leaves its range)
+        let cases = [
+            (&m, &lay, &h, &y0, 1e-3, [false, false, false]),
+            (&m, &lay, &h, &y0, 3e-2, [true, false, false]),
+            (&mw, &layw, &hw, &yw, 3e-2, [false, false, false]),
+            (&mw, &layw, &hw, &yw, 0.2, [true, true, false]),
+            (&mf, &layf, &hf, &yf, 1e-3, [false, false, false]),
+        ];
         for (m, lay, h, y0, du, leaves) in cases {
             let mut y = y0.clone();
             y[lay.u] += du;
@@ -756,10 +863,17 @@ mod tests {
                 let (mut a, mut b) = (Scratch::new(m), Scratch::new(m));
                 rhs_with(m, lay, h, 0.0, &y, &mut full, &mut a, true, frozen).unwrap();
                 rhs_with(m, lay, h, 0.0, &y, &mut stage, &mut b, false, frozen).unwrap();
-                let bits = |v: &[f64]| v[..lay.w_rate].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&full), bits(&stage), "du {du} frozen {frozen}");
+                if frozen && h.chains[root].is_some() {
+                    for i in 0..lay.w_rate {
+                        let (x, z) = (full[i], stage[i]);
+                        assert!((x - z).abs() <= 1e-12 * x.abs().max(1e-9), "du {du}: component {i}: {x} vs {z}");
+                    }
+                } else {
+                    let bits = |v: &[f64]| v[..lay.w_rate].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&full), bits(&stage), "du {du} frozen {frozen}");
+                }
                 assert_eq!(a.left, b.left, "du {du} frozen {frozen}");
-                assert_eq!(b.left[0], frozen && leaves, "du {du} frozen {frozen}: {:?}", b.left);
+                assert_eq!(b.left, leaves.map(|l| frozen && l), "du {du} frozen {frozen}");
                 // the stage did not write the members' states
                 assert_eq!(b.leaves[0].d, 0.0);
                 assert!(a.leaves[0].d > 0.0);
