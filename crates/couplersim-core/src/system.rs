@@ -387,14 +387,9 @@ impl<'a> Eval<'a> {
     /// the final bracket of the solve, and whether `dc` holds the members' (deflection,
     /// compliance) at that force (it does unless the solve ended on the other side of a jump).
     fn series_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<(f64, (f64, f64), bool)> {
-        let guess = self.h.node_force[n];
+        let (x0, scale, tol_r, tol_x) = self.series_start(n, target);
+        // at a jump, start on the committed bracket
         let memo = self.h.series[n];
-        let tol_r = 1e-13 + 1e-12 * target.abs();
-        let tol_x = 1e-9 * guess.abs().max(1e3);
-        // start where the committed solution moves along its compliance (on a linear stretch
-        // of every member one evaluation then solves it), or, at a jump, on the committed
-        // bracket
-        let x0 = if memo.slope > 0.0 && memo.slope.is_finite() { guess + (target - memo.target) / memo.slope } else { guess };
         let bracket = (memo.lo < memo.hi).then_some((memo.lo, memo.hi));
         let mut err = None;
         let mut dc_at = f64::NAN;
@@ -418,7 +413,7 @@ impl<'a> Eval<'a> {
                 (d - target, c)
             },
             x0,
-            1e3_f64.max(0.01 * guess.abs()),
+            scale,
             tol_r,
             tol_x,
             bracket,
@@ -433,6 +428,16 @@ impl<'a> Eval<'a> {
         Ok((root.x, (root.lo, root.hi), dc_at.to_bits() == root.x.to_bits()))
     }
 
+    /// Where the series solve of node `n` for total deflection `target` starts, and its
+    /// scale and tolerances in residual and force: where the committed solution moves along
+    /// its compliance (on a linear stretch of every member one evaluation then solves it).
+    fn series_start(&self, n: usize, target: f64) -> (f64, f64, f64, f64) {
+        let guess = self.h.node_force[n];
+        let memo = self.h.series[n];
+        let x0 = if memo.slope > 0.0 && memo.slope.is_finite() { guess + (target - memo.target) / memo.slope } else { guess };
+        (x0, 1e3_f64.max(0.01 * guess.abs()), 1e-13 + 1e-12 * target.abs(), 1e-9 * guess.abs().max(1e3))
+    }
+
     /// [`Eval::series_force`] of a [`FrozenChain`] in a stage (no trial states): the common
     /// force at total deflection `target`, marking the members whose frozen law has left its
     /// range there (as [`Eval::frozen_left`]).
@@ -441,18 +446,17 @@ impl<'a> Eval<'a> {
             None => (target - ch.p) / ch.c,
             Some(l) => {
                 let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
-                let guess = self.h.node_force[n];
-                let memo = self.h.series[n];
-                let x0 = if memo.slope > 0.0 && memo.slope.is_finite() { guess + (target - memo.target) / memo.slope } else { guess };
+                let (x0, scale, tol_r, tol_x) = self.series_start(n, target);
+                // a frozen law has no jump: no bracket to start on
                 let root = solve_increasing(
                     |f| match el.frozen_deflection(c, k_c, f) {
                         Some((d, dc)) => (d + ch.p + ch.c * f - target, dc + ch.c),
                         None => (f64::NAN, f64::NAN),
                     },
                     x0,
-                    1e3_f64.max(0.01 * guess.abs()),
-                    1e-13 + 1e-12 * target.abs(),
-                    1e-9 * guess.abs().max(1e3),
+                    scale,
+                    tol_r,
+                    tol_x,
                     None,
                 );
                 if !root.converged {
