@@ -69,17 +69,20 @@ pub struct FrozenChain {
     c: f64,
     /// the member that is no straight line (leaf), if any
     curved: Option<usize>,
-    /// the largest force at which every straight member is still on its ordinary law
+    /// the largest force at which every straight member is still on its ordinary law (with
+    /// the slack that widens the frozen laws' ranges), and the largest force that slack
+    /// amounts to
     f_max: f64,
+    slack_force: f64,
 }
 
 impl FrozenChain {
-    fn of(m: &Model, prep: &[Prepared], n: usize) -> Option<FrozenChain> {
+    fn of(m: &Model, prep: &[Prepared], slack: f64, n: usize) -> Option<FrozenChain> {
         let Node::Series { statics, rates, kinematic: None } = &m.nodes[n] else { return None };
         if !rates.is_empty() {
             return None;
         }
-        let mut ch = FrozenChain { p: 0.0, c: 0.0, curved: None, f_max: f64::INFINITY };
+        let mut ch = FrozenChain { p: 0.0, c: 0.0, curved: None, f_max: f64::INFINITY, slack_force: 0.0 };
         for &k in statics {
             let Node::Leaf(l) = m.nodes[k] else { return None };
             match prep[l].frozen_line() {
@@ -87,6 +90,7 @@ impl FrozenChain {
                     ch.p += p;
                     ch.c += 1.0 / k;
                     ch.f_max = ch.f_max.min(f_max);
+                    ch.slack_force = ch.slack_force.max(k * slack);
                 }
                 None if Element::can_freeze(&prep[l]) && ch.curved.is_none() => ch.curved = Some(l),
                 None => return None,
@@ -121,7 +125,7 @@ impl History {
         History {
             kink_min_change,
             frozen_slack,
-            chains: (0..m.nodes.len()).map(|n| FrozenChain::of(m, &prep, n)).collect(),
+            chains: (0..m.nodes.len()).map(|n| FrozenChain::of(m, &prep, frozen_slack, n)).collect(),
             prep,
             leaves,
             node_force: vec![0.0; m.nodes.len()],
@@ -140,7 +144,7 @@ impl History {
         }
         for (n, ch) in self.chains.iter_mut().enumerate() {
             if matches!(m.nodes[n], Node::Series { .. }) {
-                *ch = FrozenChain::of(m, &self.prep, n);
+                *ch = FrozenChain::of(m, &self.prep, self.frozen_slack, n);
             }
         }
         self.leaves.copy_from_slice(&end.leaves);
@@ -297,8 +301,8 @@ impl<'a> Eval<'a> {
             Node::Series { statics, rates, kinematic } => {
                 if let Some(k) = kinematic {
                     self.force(*k, d, rate)?
-                } else if let (Some(ch), true) = (self.h.chains[n], self.frozen && !self.states) {
-                    self.chain_force(n, &ch, statics, d)?
+                } else if let Some(f) = self.chain_force(n, statics, d)? {
+                    f
                 } else {
                     let offset: f64 = rates.iter().map(|&(_, j)| self.s[j]).sum();
                     // the members' (deflection, compliance); a small stack buffer keeps the
@@ -438,18 +442,23 @@ impl<'a> Eval<'a> {
         (x0, 1e3_f64.max(0.01 * guess.abs()), 1e-13 + 1e-12 * target.abs(), 1e-9 * guess.abs().max(1e3))
     }
 
-    /// [`Eval::series_force`] of a [`FrozenChain`] in a stage (no trial states): the common
-    /// force at total deflection `target`, marking the members whose frozen law has left its
-    /// range there (as [`Eval::frozen_left`]).
-    fn chain_force(&mut self, n: usize, ch: &FrozenChain, statics: &[usize], target: f64) -> Result<f64> {
+    /// [`Eval::series_force`] through the node's [`FrozenChain`] in a stage (no trial states):
+    /// the common force at total deflection `target`. On the frozen laws, marking the members
+    /// whose frozen law has left its range there (as [`Eval::frozen_left`]); on the ordinary
+    /// laws, with the curved member's own law, where every straight member is still on its
+    /// line there (else None: the long way, as where the node is no chain).
+    fn chain_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<Option<f64>> {
+        let Some(ch) = self.h.chains[n].filter(|_| !self.states) else { return Ok(None) };
         let f = match ch.curved {
             None => (target - ch.p) / ch.c,
             Some(l) => {
                 let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
                 let (x0, scale, tol_r, tol_x) = self.series_start(n, target);
-                // a frozen law has no jump: no bracket to start on
+                // a frozen law has no jump: no bracket to start on (nor for the ordinary law
+                // of a member that has a frozen one, whose only jumps are no pieces of one)
+                let frozen = self.frozen;
                 let root = solve_increasing(
-                    |f| match el.frozen_deflection(c, k_c, f) {
+                    |f| match if frozen { el.frozen_deflection(c, k_c, f) } else { Some(el.deflection_prepared(c, k_c, f)) } {
                         Some((d, dc)) => (d + ch.p + ch.c * f - target, dc + ch.c),
                         None => (f64::NAN, f64::NAN),
                     },
@@ -462,13 +471,17 @@ impl<'a> Eval<'a> {
                 if !root.converged {
                     return Err(self.fail());
                 }
-                if !el.frozen_holds(k_c, target - ch.p - ch.c * root.x) {
+                if frozen && !el.frozen_holds(k_c, target - ch.p - ch.c * root.x) {
                     self.out.left[l] = true;
                     self.out.any_left = true;
                 }
                 root.x
             }
         };
+        if !self.frozen {
+            // every line within its range, less the slack that widens it
+            return Ok((f <= ch.f_max - ch.slack_force).then_some(f));
+        }
         if f > ch.f_max {
             for &k in statics {
                 let Node::Leaf(l) = self.m.nodes[k] else { continue };
@@ -478,7 +491,7 @@ impl<'a> Eval<'a> {
                 }
             }
         }
-        Ok(f)
+        Ok(Some(f))
     }
 
     /// Instead of [`Eval::distribute`] where no trial states are wanted: mark the frozen
@@ -837,8 +850,9 @@ mod tests {
 
     /// A stage evaluation writes no trial states of the members of a chain, yet gives the same
     /// derivative and marks the same frozen members as out of their range: on the rubber's
-    /// loading curve (a chain of frozen laws, solved as one: to rounding), and with the tube
-    /// flowing (no frozen law: bit for bit; the series solve ends at its jump).
+    /// loading curve (a chain of frozen laws, solved as one, on the frozen laws and on the
+    /// ordinary ones: to rounding), and with the tube flowing (no chain: bit for bit; the
+    /// series solve ends at its jump).
     #[test]
     fn a_stage_gives_the_derivative_of_a_full_evaluation_without_the_states() {
         use crate::element::{branch, flag};
@@ -867,7 +881,7 @@ mod tests {
                 let (mut a, mut b) = (Scratch::new(m), Scratch::new(m));
                 rhs_with(m, lay, h, 0.0, &y, &mut full, &mut a, true, frozen).unwrap();
                 rhs_with(m, lay, h, 0.0, &y, &mut stage, &mut b, false, frozen).unwrap();
-                if frozen && h.chains[root].is_some() {
+                if h.chains[root].is_some() {
                     for i in 0..lay.w_rate {
                         let (x, z) = (full[i], stage[i]);
                         assert!((x - z).abs() <= 1e-12 * x.abs().max(1e-9), "du {du}: component {i}: {x} vs {z}");
