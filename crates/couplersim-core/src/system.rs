@@ -454,8 +454,8 @@ impl<'a> Eval<'a> {
             Some(l) => {
                 let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
                 let (x0, scale, tol_r, tol_x) = self.series_start(n, target);
-                // a frozen law has no jump: no bracket to start on (nor for the ordinary law
-                // of a member that has a frozen one, whose only jumps are no pieces of one)
+                // no jump to start on a bracket of: a frozen law has none, nor has a rubber's
+                // ordinary law (the curved member is a rubber: the others' frozen laws are lines)
                 let frozen = self.frozen;
                 let root = solve_increasing(
                     |f| match if frozen { el.frozen_deflection(c, k_c, f) } else { Some(el.deflection_prepared(c, k_c, f)) } {
