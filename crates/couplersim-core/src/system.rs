@@ -58,10 +58,11 @@ pub struct SeriesMemo {
     pub hi: f64,
 }
 
-/// A series node of single static elements that all follow frozen laws, straight lines but
+/// A series node of single static elements that all have frozen laws, straight lines but
 /// for at most one (a rubber): its deflection at force F is δ(F) = p + c·F + d_curved(F). The
-/// stages solve this with one inverse per iteration instead of one per member. Built at each
-/// commit from the members' frozen laws ([`History::take`]).
+/// stages solve this with one inverse per iteration instead of one per member, on the frozen
+/// laws or, where the lines still hold, on the ordinary ones ([`Eval::chain_force`]). Built at
+/// each commit from the members' frozen laws ([`History::take`]).
 #[derive(Debug, Clone, Copy)]
 pub struct FrozenChain {
     /// the straight members' plastic sets and compliances, summed
@@ -83,8 +84,8 @@ impl FrozenChain {
             return None;
         }
         let mut ch = FrozenChain { p: 0.0, c: 0.0, curved: None, f_max: f64::INFINITY, slack_force: 0.0 };
-        for &k in statics {
-            let Node::Leaf(l) = m.nodes[k] else { return None };
+        for &member in statics {
+            let Node::Leaf(l) = m.nodes[member] else { return None };
             match prep[l].frozen_line() {
                 Some((p, k, f_max)) => {
                     ch.p += p;
