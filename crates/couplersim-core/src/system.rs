@@ -229,11 +229,17 @@ impl<'a> Eval<'a> {
         let (c, k_c, el) = (&self.h.leaves[l], &self.h.prep[l], &self.m.leaves[l].element);
         let f = el.frozen_force(c, k_c, d)?;
         if !el.frozen_holds(k_c, d) {
-            self.out.left[l] = true;
-            self.out.any_left = true;
+            self.mark_left(l);
         }
         self.out.leaves[l] = LeafState { d, f, rate, max_d: c.max_d.max(d), ..*c };
         Some(f)
+    }
+
+    /// Leaf `l`'s frozen law was evaluated outside the range where it is the ordinary one.
+    #[inline]
+    fn mark_left(&mut self, l: usize) {
+        self.out.left[l] = true;
+        self.out.any_left = true;
     }
 
     /// Inverse of the frozen law of leaf `l`; None when not frozen.
@@ -473,8 +479,7 @@ impl<'a> Eval<'a> {
                     return Err(self.fail());
                 }
                 if frozen && !el.frozen_holds(k_c, target - ch.p - ch.c * root.x) {
-                    self.out.left[l] = true;
-                    self.out.any_left = true;
+                    self.mark_left(l);
                 }
                 root.x
             }
@@ -487,8 +492,7 @@ impl<'a> Eval<'a> {
             for &k in statics {
                 let Node::Leaf(l) = self.m.nodes[k] else { continue };
                 if self.h.prep[l].frozen_line().is_some_and(|(_, _, f_max)| f > f_max) {
-                    self.out.left[l] = true;
-                    self.out.any_left = true;
+                    self.mark_left(l);
                 }
             }
         }
@@ -507,8 +511,7 @@ impl<'a> Eval<'a> {
             if self.frozen && Element::can_freeze(&self.h.prep[l]) {
                 let d = if dc_at_f { dc[i].0 } else { self.deflection_fast(k, f)?.0 };
                 if !self.m.leaves[l].element.frozen_holds(&self.h.prep[l], d) {
-                    self.out.left[l] = true;
-                    self.out.any_left = true;
+                    self.mark_left(l);
                 }
             }
         }
@@ -579,8 +582,7 @@ impl<'a> Eval<'a> {
                 // polynomial through the kink, above its end stop before it moves, where it
                 // seems to return: a switch at the start of every step that locates the real one.
                 if v.abs() > crate::element::REVERSAL_DEADBAND {
-                    self.out.left[l] = true;
-                    self.out.any_left = true;
+                    self.mark_left(l);
                 }
                 return Ok(0.0);
             }
