@@ -133,11 +133,11 @@ def simulate_many(
     grows with the number of runs and ``output_dt``). Without it only the summaries are
     kept, and the output samples inside the steps are not even evaluated (the heavy
     collision at a 1 ms grid costs a third less). The runs are the same bit for bit either
-    way (steps, energies, final state, events). The peaks (forces, accelerations, interface
-    deflections) are then taken over the committed states and the states just before each
-    located switch, not over the output samples too: a force that peaks at a switch (a
-    buffer's reversal, a tube's trigger force) comes out the same, one that peaks inside a
-    step can come out lower (a car's peak acceleration: by up to 0.3 % on the heavy
+    way (steps, energies, final state, events). The peaks (forces, accelerations,
+    deflections) are then taken over the committed states, the states at each located switch
+    and at each turn of a buffer inside a step, not over the output samples too: a force
+    that peaks at a switch or a turn (a buffer's reversal, a tube's trigger force) comes out
+    the same, one that peaks inside a step can come out lower (a car's peak acceleration: by up to 0.3 % on the heavy
     collision at rtol 1e-3; a spring contact, a damper at its highest speed).
 
     Each entry is a :class:`BatchRun` (``summary``, and ``result`` with ``full=True``) or a

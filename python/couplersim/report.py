@@ -193,6 +193,7 @@ def solver_table(summary: dict[str, Any]) -> Table:
         ["steps landed on events", st.get("event_steps")],
         ["right-hand-side evaluations", st.get("rhs_evaluations")],
         ["events located", st.get("events_located")],
+        ["buffer turns inside steps", st.get("free_turns")],
     ]
     if st.get("method") == "rk4":
         rows.append(["step dt, ms", None if st.get("dt_s") is None else 1e3 * st["dt_s"]])

@@ -299,6 +299,8 @@ def build_summary(
         "event_steps": stats.get("event_steps"),
         "rhs_evaluations": stats.get("rhs_evaluations"),
         "events_located": stats.get("events_located"),
+        # buffer turns located inside a step that did not end it (the law does not see them)
+        "free_turns": stats.get("free_turns"),
     }
     if method == "rk4":
         solver["dt_s"] = _float(stats.get("dt_s", result.options.get("dt")))

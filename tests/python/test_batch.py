@@ -34,9 +34,9 @@ def _without_peaks(summary: dict[str, Any]) -> dict[str, Any]:
     s["solver"].pop("rhs_evaluations")
     for group in ("elements", "interfaces", "cars"):
         s[group] = [{k: v for k, v in item.items() if not k.startswith("peak_")} for item in s[group]]
-    # an interface's largest deflection is a peak over the samples too (an element's is
-    # committed state)
-    s["interfaces"] = [{k: v for k, v in item.items() if k != "max_deflection_m"} for item in s["interfaces"]]
+    # the largest deflections of interfaces and elements are peaks over the samples too
+    for group in ("elements", "interfaces"):
+        s[group] = [{k: v for k, v in item.items() if k != "max_deflection_m"} for item in s[group]]
     return s
 
 
@@ -46,7 +46,7 @@ def _assert_same_run(lean: dict[str, Any], full: dict[str, Any]) -> None:
     assert _without_peaks(lean) == _without_peaks(full)
     assert lean["max_abs_balance_error"] <= full["max_abs_balance_error"]
     assert lean["solver"]["rhs_evaluations"] < full["solver"]["rhs_evaluations"]
-    for group, key in (("elements", "peak_force_n"), ("interfaces", "peak_force_n"), ("interfaces", "max_deflection_m"), ("cars", "peak_acceleration_mps2")):
+    for group, key in (("elements", "peak_force_n"), ("interfaces", "peak_force_n"), ("interfaces", "max_deflection_m"), ("elements", "max_deflection_m"), ("cars", "peak_acceleration_mps2")):
         for a, b in zip(lean[group], full[group]):
             assert b[key] * (1 - 5e-3) <= a[key] <= b[key], (group, a["name"], a[key], b[key])
 

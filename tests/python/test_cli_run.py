@@ -189,7 +189,7 @@ def test_summary_has_every_key_with_sane_values(good_run: Path) -> None:
     assert s["duration_s"] == pytest.approx(0.4)
     assert s["wall_time_s"] > 0
     sv = s["solver"]
-    for k in ("method", "steps", "rejected_steps", "rhs_evaluations", "events_located"):
+    for k in ("method", "steps", "rejected_steps", "rhs_evaluations", "events_located", "free_turns"):
         assert k in sv, k
     assert sv["method"] == "dopri5" and sv["rtol"] == pytest.approx(1e-8) and sv["atol"] == pytest.approx(1e-11)
     assert sv["steps"] > 0 and sv["rhs_evaluations"] >= 6 * sv["steps"]

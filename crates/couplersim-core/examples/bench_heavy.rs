@@ -45,7 +45,7 @@ fn main() {
         let s = r.summary();
         let st = &r.stats;
         println!(
-            "{label}: median {:.1} ms (min {:.1}) | steps {} rejected {} event_steps {} unfrozen {} events {} rhs {} ({:.2} us/rhs) | \
+            "{label}: median {:.1} ms (min {:.1}) | steps {} rejected {} event_steps {} unfrozen {} events {} free turns {} rhs {} ({:.2} us/rhs) | \
              couplers {:.3} kJ bodies {:.3} kJ friction {:.3} kJ final KE {:.3} kJ | balance {:.3e} max {:.3e}",
             med * 1e3,
             walls[0] * 1e3,
@@ -54,6 +54,7 @@ fn main() {
             st.event_steps,
             st.unfrozen_steps,
             st.events_located,
+            st.free_turns,
             st.rhs_evaluations,
             med * 1e6 / st.rhs_evaluations as f64,
             s.absorbed_couplers_j / 1e3,

@@ -918,13 +918,33 @@ impl Element {
     /// None does not.
     #[inline]
     pub fn regime_differs(&self, a: &LeafState, b: &LeafState, kinks: Option<f64>) -> bool {
+        self.regime_differs_with(a, b, kinks, true)
+    }
+
+    /// [`Element::regime_differs`], with a turn of the motion counted as a switch or not
+    /// (`turns`; not for an element whose turn in this step is known to be free, see
+    /// [`Element::free_turn`]).
+    #[inline]
+    pub fn regime_differs_with(&self, a: &LeafState, b: &LeafState, kinks: Option<f64>, turns: bool) -> bool {
         // the segments (table lookups) are looked up only when all else agrees
         let (ra, rb) = (self.regime_without_segment(a), self.regime_without_segment(b));
         // a turn of the motion at a crawl (below REVERSAL_DEADBAND) is no event: the anchor it
         // would move lies within a few micrometres, and integration noise around rest would
         // otherwise make every step an event
-        let dir_changed = ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
+        let dir_changed = turns && ra.dir != rb.dir && a.rate.abs().min(b.rate.abs()) > REVERSAL_DEADBAND;
         ra.branch != rb.branch || ra.flags != rb.flags || dir_changed || kinks.is_some_and(|c| !self.same_piece(a, b, c))
+    }
+
+    /// Is a turn of the motion all that differs between the committed state `c` and the trial
+    /// `s` just past the turn (located on the step's interpolant), and does the law not see
+    /// it? So for a rubber that turns on its neutral line (the line through the turning point
+    /// is the one it is on, both ways), in tension or against its solid block (where the
+    /// rubber itself is blocked at the end of its stroke): its force is the same straight
+    /// line before and after, so a step need not end there. Leaving the branch, before the
+    /// turn or after it, is a switch of its own (another branch).
+    #[inline]
+    pub fn free_turn(&self, c: &LeafState, s: &LeafState) -> bool {
+        matches!(self, Element::Rubber(_)) && s.branch == c.branch && s.flags == c.flags && matches!(c.branch, branch::NEUTRAL | branch::TENSION | branch::SOLID)
     }
 
     /// `self.segment(a, c) == self.segment(b, c)` for two states on the same branch, by

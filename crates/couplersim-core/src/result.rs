@@ -20,6 +20,10 @@ pub struct SolverStats {
     /// without a switch at the step's end
     #[serde(default)]
     pub unfrozen_steps: u64,
+    /// turns of the motion located inside a step that did not end it: the law does not see
+    /// them ([`crate::element::Element::free_turn`])
+    #[serde(default)]
+    pub free_turns: u64,
     pub rhs_evaluations: u64,
     pub wall_time_s: f64,
     pub dt_s: Option<f64>,
@@ -158,6 +162,9 @@ pub(crate) struct Recorder {
     ftmp: Vec<f64>,
     pub rhs_evals: u64,
     peak_elem_force: Vec<f64>,
+    /// largest element deflections at the samples, located switches and free turns (the
+    /// committed states hold theirs in `max_d`)
+    max_elem_defl: Vec<f64>,
     peak_iface_force: Vec<f64>,
     max_iface_defl: Vec<f64>,
     peak_accel: Vec<f64>,
@@ -208,6 +215,7 @@ impl Recorder {
             ftmp: vec![0.0; lay.len],
             rhs_evals: 0,
             peak_elem_force: vec![0.0; m.leaves.len()],
+            max_elem_defl: vec![f64::NEG_INFINITY; m.leaves.len()],
             peak_iface_force: vec![0.0; m.interfaces.len()],
             max_iface_defl: vec![0.0; m.interfaces.len()],
             peak_accel: vec![0.0; m.cars.len()],
@@ -334,6 +342,7 @@ impl Recorder {
     pub fn track_peaks(&mut self, lay: &Layout, sc: &Scratch) {
         for (l, s) in sc.leaves.iter().enumerate() {
             self.peak_elem_force[l] = self.peak_elem_force[l].max(s.f);
+            self.max_elem_defl[l] = self.max_elem_defl[l].max(s.d);
         }
         for i in 0..sc.iface_force.len() {
             self.peak_iface_force[i] = self.peak_iface_force[i].max(sc.iface_force[i]);
@@ -344,16 +353,19 @@ impl Recorder {
         }
     }
 
-    /// Peaks of the forces `forces` of the interfaces `ifaces` and of their elements (as
-    /// [`crate::solver`]'s bracket of a switch holds them; empty: none).
-    pub fn track_force_peaks(&mut self, m: &Model, ifaces: &[usize], forces: &[f64]) {
-        let mut at = forces.iter();
+    /// Peaks of the interfaces `ifaces` and of their elements from `values`: for each
+    /// interface its force and deflection, then the force and deflection of each of its
+    /// elements (as [`crate::solver`]'s bracket of a switch holds them; empty: none).
+    pub fn track_bracket_peaks(&mut self, m: &Model, ifaces: &[usize], values: &[f64]) {
+        let mut at = values.iter();
         for &i in ifaces {
-            let Some(&f) = at.next() else { return };
+            let (Some(&f), Some(&d)) = (at.next(), at.next()) else { return };
             self.peak_iface_force[i] = self.peak_iface_force[i].max(f);
+            self.max_iface_defl[i] = self.max_iface_defl[i].max(d);
             for &l in &m.interfaces[i].leaves {
-                if let Some(&f) = at.next() {
+                if let (Some(&f), Some(&d)) = (at.next(), at.next()) {
                     self.peak_elem_force[l] = self.peak_elem_force[l].max(f);
+                    self.max_elem_defl[l] = self.max_elem_defl[l].max(d);
                 }
             }
         }
@@ -387,7 +399,7 @@ impl Recorder {
                 interface: m.interfaces[leaf.interface].name.clone(),
                 kind: leaf.kind.into(),
                 category: leaf.category,
-                max_deflection_m: s.max_d,
+                max_deflection_m: s.max_d.max(self.max_elem_defl[l]),
                 capacity_m: cap,
                 peak_force_n: self.peak_elem_force[l],
                 work_j: work,

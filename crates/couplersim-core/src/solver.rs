@@ -5,8 +5,10 @@
 //! accepted step commits the trial states computed at its end. When the discrete regime of any
 //! element or car (branch, reversal, trigger, fracture, stick/slip, with `locate_kinks` a kink
 //! of a curve) differs at the end of a step, the switch is located on the step's interpolant
-//! and the step ends just past it, so the next step starts on the new branch. Dormand–Prince
-//! stages use the elements' frozen laws (the committed regime continued smoothly, see
+//! and the step ends just past it, so the next step starts on the new branch. A turn of the
+//! motion that the law does not see (a rubber buffer's on its neutral line, in tension or
+//! against its solid block: [`crate::element::Element::free_turn`]) is located too, for the
+//! peaks there, but does not end the step. Dormand–Prince stages use the elements' frozen laws (the committed regime continued smoothly, see
 //! [`crate::element::Element::frozen_force`]: a rubber's branch and piece of curve, the
 //! elastic line of a spring, an unbroken bolt, a tube or a car body below yield; a hydraulic
 //! buffer at rest stays at rest in them, see [`crate::element::Element::rests`]): when only
@@ -323,8 +325,9 @@ struct BracketEnd {
     at: f64,
     leaves: Vec<LeafState>,
     v: Vec<f64>,
-    /// at a probe: the interfaces it evaluated, and the force of each and of each of its
-    /// elements, in that order (the peaks just before a switch, see [`locate_switch`])
+    /// at a probe: the interfaces it evaluated, and the force and deflection of each and of
+    /// each of its elements, in that order (the peaks at a switch, see
+    /// [`crate::result::Recorder::track_bracket_peaks`])
     ifaces: Vec<usize>,
     forces: Vec<f64>,
 }
@@ -339,8 +342,8 @@ impl BracketEnd {
         let mut end = BracketEnd::of(at, w, lay, &sc.leaves, y);
         end.ifaces.clone_from(&w.ifaces);
         for &i in &w.ifaces {
-            end.forces.push(sc.iface_force[i]);
-            end.forces.extend(m.interfaces[i].leaves.iter().map(|&l| sc.leaves[l].f));
+            end.forces.extend([sc.iface_force[i], sc.iface_defl[i]]);
+            end.forces.extend(m.interfaces[i].leaves.iter().flat_map(|&l| [sc.leaves[l].f, sc.leaves[l].d]));
         }
         end
     }
@@ -367,7 +370,7 @@ fn predict_switch(m: &Model, hist: &History, w: &Watch, lo: &BracketEnd, hi: &Br
     let mut first = f64::INFINITY;
     for (k, &l) in w.leaves.iter().enumerate() {
         let el = &m.leaves[l].element;
-        if el.regime_differs(&hi.leaves[k], &hist.leaves[l], w.kinks) {
+        if w.differs(m, l, &hi.leaves[k], &hist.leaves[l]) {
             first = first.min(el.switch_fraction(&hist.leaves[l], &lo.leaves[k], &hi.leaves[k], w.kinks)?);
         }
     }
@@ -393,16 +396,29 @@ const ROUNDS_TO_HALVE: usize = 4;
 
 /// Locate the first regime switch of a step of size hs from (t, y, f0) that ended in another
 /// regime (its end in `st`), on the step's interpolant ([`Stepper::interpolate`]), to within
-/// `width`.
+/// `width`, after `from` (s from the step start; no switch of the watch lies before it).
 /// Returns the final bracket: the switch has happened at its end, not `width` before; its
 /// start is the last state before the switch (where a tube reaches its trigger force, which
-/// the next committed state has already left).
+/// the next committed state has already left); and the part of the watch that has switched
+/// at its end, in the order of the end's states.
 /// Each probe evaluates only the watched interfaces. A probe goes to the predicted switch;
 /// once two predictions in a row agree to within `width`, two probes just past and just before
 /// it close the bracket (to [`CLOSE`] · `width`). A bracket that [`ROUNDS_TO_HALVE`] rounds have not halved is
 /// bisected.
 #[allow(clippy::too_many_arguments)]
-fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs: f64, width: f64, y: &[f64], f0: &[f64], st: &mut Stepper) -> Result<(BracketEnd, f64)> {
+fn locate_switch(
+    m: &Model,
+    lay: &Layout,
+    hist: &History,
+    w: &Watch,
+    t: f64,
+    hs: f64,
+    width: f64,
+    from: f64,
+    y: &[f64],
+    f0: &[f64],
+    st: &mut Stepper,
+) -> Result<(BracketEnd, BracketEnd, Watch)> {
     // what a probe reads: the displacements and speeds of the watched cars and of the cars at
     // the watched interfaces, and the deflections of the rate elements
     let mut needed: Vec<usize> = (lay.s..lay.w_rate).collect();
@@ -411,6 +427,12 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
         needed.extend([lay.u + c, lay.v + c]);
     }
     let mut lo = BracketEnd::of(0.0, w, lay, &hist.leaves, y);
+    if from > 0.0 {
+        st.interpolate(from / hs, hs, y, f0, Some(&needed));
+        if watch_changed(m, lay, hist, t + from, &st.ytmp, &mut st.err, &mut st.stage, w)?.is_empty() {
+            lo = BracketEnd::probe(from, m, w, lay, &st.stage, &st.ytmp);
+        }
+    }
     let mut hi = BracketEnd::of(hs, w, lay, &st.end.leaves, &st.y_new);
     // the elements and cars still in question: once a probe finds a switch, only those that
     // have switched there (the first switch is one of theirs)
@@ -458,7 +480,7 @@ fn locate_switch(m: &Model, lay: &Layout, hist: &History, w: &Watch, t: f64, hs:
             }
         }
     }
-    Ok((lo, hi.at))
+    Ok((lo, hi, cur.into_owned()))
 }
 
 /// Make the end-of-step trial the committed history: give the member of a massless chain that
@@ -613,8 +635,8 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
 /// time series, as [`SimResult::without_series`]): the output samples inside the steps are
 /// then not evaluated at all, which saves a third of the heavy collision's cost at a 1 ms
 /// grid. The run itself (steps, energies, final state, events) is the same bit for bit. The
-/// peaks (forces, accelerations, interface deflections) are then those of the committed
-/// states and of the states just before each located switch: a force that peaks at a switch
+/// peaks (forces, accelerations, deflections) are then those of the committed states and of
+/// the states at each located switch and free turn: a force that peaks at a switch or a turn
 /// (a buffer's reversal, a tube's trigger) comes out the same, one that peaks inside a step
 /// can come out lower (a car's acceleration: by up to 0.3 % on the heavy collision at rtol
 /// 1e-3; a spring contact or a damper at its highest speed). `max_abs_balance_error` is then
@@ -732,16 +754,32 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
-        if let Some(watch) = switch {
+        let width = o.event_tol.max(1e-4 * hs);
+        let mut from = 0.0;
+        while let Some(watch) = switch.take() {
             // locate the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
-            // step's interpolant, and end the step there
-            let width = o.event_tol.max(1e-4 * hs);
-            let (before, hi) = locate_switch(m, &lay, &hist, &watch, t, hs, width, &y, &f0, &mut st)?;
-            rec.track_force_peaks(m, &before.ifaces, &before.forces);
-            // the step ends a little past the interpolant's switch; should the switch not show
-            // there yet, the step is accepted as it is and the next one finds it at once. A
-            // step that already ends there is kept.
-            let end = (hi + width).min(hs);
+            // step's interpolant
+            let (before, hi, hit) = locate_switch(m, &lay, &hist, &watch, t, hs, width, from, &y, &f0, &mut st)?;
+            rec.track_bracket_peaks(m, &before.ifaces, &before.forces);
+            // free turns only (the law does not see them): the step goes on past them, to the
+            // switches left, if any. The turn is a peak of deflections, forces and
+            // accelerations that the step's ends do not hold: they are taken at the turn.
+            if hit.cars.is_empty() && hit.leaves.iter().zip(&hi.leaves).all(|(&l, s)| m.leaves[l].element.free_turn(&hist.leaves[l], s)) {
+                st.interpolate(hi.at / hs, hs, &y, &f0, None);
+                rhs(m, &lay, &hist, t + hi.at, &st.ytmp, &mut st.err, &mut st.stage)?;
+                st.rhs_evals += 1;
+                rec.track_peaks(&lay, &st.stage);
+                let mut free = watch.free;
+                free.extend(&hit.leaves);
+                stats.free_turns += 1;
+                switch = Some(Watch::past_free_turns(m, &hist, &st.end, o.kinks(), free)).filter(|w| !w.is_empty());
+                from = before.at;
+                continue;
+            }
+            // else end the step a little past the interpolant's switch; should the switch not
+            // show there yet, the step is accepted as it is and the next one finds it at once.
+            // A step that already ends there is kept.
+            let end = (hi.at + width).min(hs);
             if end < hs {
                 if from_interpolant {
                     st.interpolate(end / hs, hs, &y, &f0, None);

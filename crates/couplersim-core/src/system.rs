@@ -642,15 +642,23 @@ pub struct Watch {
     pub cars: Vec<(usize, Vec<usize>)>,
     /// which knots count as switches (see [`crate::element::Element::regime_differs`])
     pub kinks: Option<f64>,
+    /// the elements that have made a free turn in this step ([`Element::free_turn`]): a turn
+    /// of theirs is no switch any more
+    pub free: Vec<usize>,
 }
 
 impl Watch {
     pub fn of(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>) -> Watch {
-        let mut w = Watch { kinks, ..Default::default() };
-        for (l, leaf) in m.leaves.iter().enumerate() {
-            if leaf.element.regime_differs(&end.leaves[l], &h.leaves[l], kinks) {
+        Watch::past_free_turns(m, h, end, kinks, Vec::new())
+    }
+
+    /// [`Watch::of`], where a turn of the elements in `free` is no switch.
+    pub fn past_free_turns(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>, free: Vec<usize>) -> Watch {
+        let mut w = Watch { kinks, free, ..Default::default() };
+        for l in 0..m.leaves.len() {
+            if w.differs(m, l, &end.leaves[l], &h.leaves[l]) {
                 w.leaves.push(l);
-                w.ifaces.push(leaf.interface);
+                w.ifaces.push(m.leaves[l].interface);
             }
         }
         for j in 0..m.cars.len() {
@@ -668,9 +676,9 @@ impl Watch {
     /// The part of this watch that is in another regime than committed at a probe (`out`
     /// evaluated at y, see [`watch_changed`]).
     fn switched_at(&self, m: &Model, lay: &Layout, h: &History, y: &[f64], out: &Scratch) -> Watch {
-        let mut w = Watch { kinks: self.kinks, ..Default::default() };
+        let mut w = Watch { kinks: self.kinks, free: self.free.clone(), ..Default::default() };
         for &l in &self.leaves {
-            if m.leaves[l].element.regime_differs(&out.leaves[l], &h.leaves[l], self.kinks) {
+            if self.differs(m, l, &out.leaves[l], &h.leaves[l]) {
                 w.leaves.push(l);
                 w.ifaces.push(m.leaves[l].interface);
             }
@@ -684,6 +692,12 @@ impl Watch {
         w.ifaces.sort_unstable();
         w.ifaces.dedup();
         w
+    }
+
+    /// Is element `l` in another regime in trial state `a` than in committed state `b`?
+    #[inline]
+    pub fn differs(&self, m: &Model, l: usize, a: &LeafState, b: &LeafState) -> bool {
+        m.leaves[l].element.regime_differs_with(a, b, self.kinks, !self.free.contains(&l))
     }
 
     /// Has nothing switched?

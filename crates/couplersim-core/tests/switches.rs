@@ -118,3 +118,53 @@ fn a_tube_trigger_is_located_on_the_interpolant() {
     assert!(rel(dissipated, d) < 1e-5, "dissipated {dissipated} vs {d}");
     assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
 }
+
+/// A car into the wall through a rubber buffer that goes solid: the motion turns against the
+/// solid block (the rubber blocked at the end of its stroke, the block a spring), where the
+/// law does not change, and again in tension on the way out. Such turns do not end a step
+/// (free turns), yet the peaks at them are taken: the largest deflection d = s + x and force
+/// F_top + k_s·x with ½·m·v0² = W_load + F_top·x + ½·k_s·x², and the speed at which the buffer
+/// leaves compression, ½·m·v² = F_top·x + ½·k_s·x² + ∫ back from the stroke down the neutral
+/// line to the unloading curve and along it to zero.
+#[test]
+fn turns_against_the_solid_block_and_in_tension_do_not_end_a_step() {
+    let (m, v0, k_eq, k_s) = (20_000.0, 2.5, 2e8, 5e9);
+    let spec = into_wall(m, v0, rubber("rubber"));
+    let NodeSpec::Element(ElementSpec { model: ElementKind::RubberBuffer { deflection: xs, loading, unloading, .. }, .. }) = rubber("rubber") else { unreachable!() };
+    let (stroke, f_top) = (xs[xs.len() - 1], loading[loading.len() - 1]);
+    let area = |ys: &[f64], upto: f64| -> f64 {
+        xs.windows(2).zip(ys.windows(2)).filter(|(x, _)| x[0] < upto).map(|(x, y)| {
+            let b = x[1].min(upto);
+            let yb = y[0] + (y[1] - y[0]) * (b - x[0]) / (x[1] - x[0]);
+            0.5 * (y[0] + yb) * (b - x[0])
+        }).sum()
+    };
+    let e_solid = 0.5 * m * v0 * v0 - area(&loading, stroke);
+    let x = (-f_top + (f_top * f_top + 2.0 * k_s * e_solid).sqrt()) / k_s;
+    // the neutral line from (stroke, f_top) meets the last segment of the unloading curve
+    let n = xs.len() - 1;
+    let k_u = (unloading[n] - unloading[n - 1]) / (xs[n] - xs[n - 1]);
+    let hs = (f_top - k_eq * stroke - unloading[n - 1] + k_u * xs[n - 1]) / (k_u - k_eq);
+    assert!(xs[n - 1] < hs && hs < stroke);
+    let f_hs = f_top + k_eq * (hs - stroke);
+    let back = e_solid + 0.5 * (f_hs + f_top) * (stroke - hs) + area(&unloading, hs);
+    let v_out = -(2.0 * back / m).sqrt();
+
+    let opts = dopri(1e-8, 0.12);
+    // summary only: the peaks come from the committed states, the located switches and turns
+    let model = Model::compile(&spec).unwrap();
+    let lean = simulate_with(&model, &opts, false, &mut |_| true).unwrap();
+    assert!(lean.stats.free_turns >= 2, "{} free turns", lean.stats.free_turns);
+    let s = lean.summary();
+    assert!(rel(s.elements[0].max_deflection_m, stroke + x) < 1e-9, "largest deflection {} vs {}", s.elements[0].max_deflection_m, stroke + x);
+    assert!(rel(s.interfaces[0].peak_force_n, f_top + k_s * x) < 1e-7, "peak force {} vs {}", s.interfaces[0].peak_force_n, f_top + k_s * x);
+    let a_peak = (f_top + k_s * x) / m;
+    assert!(rel(s.cars[0].peak_acceleration_mps2, a_peak) < 1e-7, "peak deceleration {} vs {a_peak}", s.cars[0].peak_acceleration_mps2);
+    // with every step end: the step that locates the end of compression ends just past it
+    let r = run(&spec, &opts).unwrap();
+    assert_eq!(r.stats.free_turns, lean.stats.free_turns);
+    let peak = r.elem_defl.iter().position(|&d| d > stroke).unwrap();
+    let out = peak + r.elem_defl[peak..].iter().position(|&d| d <= 0.0).unwrap();
+    assert!(rel(r.car_v[out], v_out) < 1e-6, "speed leaving compression {} vs {v_out}", r.car_v[out]);
+    assert!(r.summary().max_abs_balance_error < 1e-8, "balance {}", r.summary().max_abs_balance_error);
+}

@@ -512,6 +512,55 @@ fn rubber_solid_beyond_the_stroke() {
     assert_close!(c, 1e-9, 1e-12);
 }
 
+/// A turn of the motion on the neutral line, in tension or against the solid block leaves the
+/// law as it was: the trial past the turn is the committed state's frozen law (the same line
+/// both ways), so the turn is free. A turn on a curve leaves it for a neutral line, and a turn
+/// carried past the neutral line's end shows another branch: not free.
+#[test]
+fn a_turn_on_a_straight_branch_of_a_rubber_is_free() {
+    let e = rubber(5e7);
+    let frozen = |c: &LeafState, d: f64| e.frozen_force(c, &e.prepare_frozen(c, 0.0, 0.0), d).unwrap();
+    // neutral: down from the reversal at 60 mm (600 kN) to 58 mm (500 kN), then up to 58.5 mm:
+    // 500e3 + 5e7·0.0005 = 525 kN, below the loading curve, which the line meets at 60 mm
+    let top = walk_to(&e, &v0(), 0.06, 6);
+    let down = e.trial(&top, 0.058, -1.0);
+    let up = e.trial(&down, 0.0585, 1.0);
+    assert_eq!((down.branch, up.branch), (branch::NEUTRAL, branch::NEUTRAL));
+    assert_close!(up.f, 525e3);
+    assert_close!(up.f, frozen(&down, 0.0585));
+    assert!(e.free_turn(&down, &up));
+    // carried past 60 mm the turn climbs the loading curve: 200e3 + 2e7·0.021 = 620 kN
+    let past = e.trial(&down, 0.061, 1.0);
+    assert_eq!(past.branch, branch::LOADING);
+    assert_close!(past.f, 620e3);
+    assert!(!e.free_turn(&down, &past));
+    // solid: in to 80.2 mm (1.2 MN), back to 80.1 mm: 1e6 + 1e9·0.0001 = 1.1 MN
+    let solid = walk(&e, &v0(), &[0.04, 0.079, 0.0801, 0.0802]);
+    let back = e.trial(&solid, 0.0801, -1.0);
+    assert_close!(back.f, 1.1e6, 1e-12);
+    assert_close!(back.f, frozen(&solid, 0.0801), 1e-12);
+    assert!(e.free_turn(&solid, &back));
+    // tension: out to −10 mm (−10 kN), back to −5 mm: 1e6·(−0.005) = −5 kN
+    let out = e.trial(&v0(), -0.01, -1.0);
+    let inwards = e.trial(&out, -0.005, 1.0);
+    assert_close!(inwards.f, -5e3);
+    assert_close!(inwards.f, frozen(&out, -0.005));
+    assert!(e.free_turn(&out, &inwards));
+    // on the loading curve at 60 mm, turning back: onto the neutral line, 600e3 − 5e7·0.001
+    // = 550 kN, not the curve's 580 kN
+    let off = e.trial(&top, 0.059, -1.0);
+    assert_eq!((top.branch, off.branch), (branch::LOADING, branch::NEUTRAL));
+    assert_close!(off.f, 550e3);
+    assert!(!e.free_turn(&top, &off));
+    // a turn on the unloading curve (at 50 mm, 137.5 kN) climbs a neutral line:
+    // 137.5e3 + 5e7·0.0005 = 162.5 kN
+    let low = walk_to(&e, &top, 0.05, 10);
+    let rise = e.trial(&low, 0.0505, 1.0);
+    assert_eq!((low.branch, rise.branch), (branch::UNLOADING, branch::NEUTRAL));
+    assert_close!(rise.f, 162.5e3);
+    assert!(!e.free_turn(&low, &rise));
+}
+
 #[test]
 fn rubber_tension_spring() {
     let e = rubber(5e7);
