@@ -391,6 +391,10 @@ fn predict_switch(m: &Model, hist: &History, w: &Watch, lo: &BracketEnd, hi: &Br
 /// distance past the switch (RK4 results then converge smoothly with the step).
 const CLOSE: f64 = 0.25;
 
+/// How far a leap may go past a prediction that falls short, in multiples of its lead (see
+/// [`leap`]).
+const MAX_LEAP: f64 = 20.0;
+
 /// Rounds of predicted probes within which the bracket of a switch must halve, else it is bisected.
 const ROUNDS_TO_HALVE: usize = 4;
 
@@ -403,7 +407,8 @@ const ROUNDS_TO_HALVE: usize = 4;
 /// at its end, in the order of the end's states.
 /// Each probe evaluates only the watched interfaces. A probe goes to the predicted switch;
 /// once two predictions in a row agree to within `width`, two probes just past and just before
-/// it close the bracket (to [`CLOSE`] · `width`). A bracket that [`ROUNDS_TO_HALVE`] rounds have not halved is
+/// it close the bracket (to [`CLOSE`] · `width`); predictions that keep falling on one side
+/// of it leap ahead ([`leap`]). A bracket that [`ROUNDS_TO_HALVE`] rounds have not halved is
 /// bisected.
 #[allow(clippy::too_many_arguments)]
 fn locate_switch(
@@ -440,6 +445,8 @@ fn locate_switch(
     // bracket widths before the last rounds
     let mut widths = [f64::INFINITY; ROUNDS_TO_HALVE];
     let mut last_guess = f64::NAN;
+    // the last round's bracket and prediction
+    let mut last: Option<(f64, f64, f64)> = None;
     while hi.at - lo.at > width {
         let before = hi.at - lo.at;
         // predictions that creep up on the switch: bisect once
@@ -447,14 +454,21 @@ fn locate_switch(
         widths.rotate_left(1);
         widths[ROUNDS_TO_HALVE - 1] = before;
         let guess = if bisect { None } else { predict_switch(m, hist, &cur, &lo, &hi) };
-        let probes = match guess {
+        let leap = guess.and_then(|p| leap(last, lo.at, hi.at, p, width));
+        last = guess.map(|p| (lo.at, hi.at, p));
+        let probes = match (guess, leap) {
             // two guesses in a row that agree to the width: close the bracket around them
-            Some(p) if (p - last_guess).abs() < width => [Some(p + 0.5 * CLOSE * width), Some(p - 0.5 * CLOSE * width)],
-            Some(p) => [Some(p), None],
+            (Some(p), _) if (p - last_guess).abs() < width => [Some(p + 0.5 * CLOSE * width), Some(p - 0.5 * CLOSE * width)],
+            // a leap past a prediction that will fall short again, then the prediction, which
+            // closes the bracket from below if the leap went beyond the switch
+            (Some(p), Some(q)) if q > p => [Some(q), Some(p)],
+            // (from above, the leap alone: below it the prediction would tell nothing more)
+            (Some(_), Some(q)) => [Some(q), None],
+            (Some(p), None) => [Some(p), None],
             // a switch right at the start (a contact that closes, a buffer that leaves its
             // curve on the turn it has just made) is common and not guessed: look there first
-            None if lo.at == 0.0 && !bisect => [Some(0.5 * width), None],
-            None => [Some(0.5 * (lo.at + hi.at)), None],
+            (None, _) if lo.at == 0.0 && !bisect => [Some(0.5 * width), None],
+            (None, _) => [Some(0.5 * (lo.at + hi.at)), None],
         };
         last_guess = guess.unwrap_or(f64::NAN);
         for x in probes.into_iter().flatten() {
@@ -481,6 +495,26 @@ fn locate_switch(
         }
     }
     Ok((lo, hi, cur.into_owned()))
+}
+
+/// A probe for a prediction `p` in the bracket (lo, hi) that is likely to fall on the same side
+/// of the switch as the last round's (`last`: its bracket and prediction): when one end of the
+/// bracket has just moved to the last prediction while the other stayed (the far end, often
+/// the step's end long past the switch, is a poor guide), each prediction falls short by a
+/// lead that shrinks about geometrically (regula falsi creeping up on the root). Summing that
+/// series (a secant through the last two leads, at most [`MAX_LEAP`] leads on) lands near
+/// the switch. None when the bracket is not creeping, or the leap would not land inside it.
+fn leap(last: Option<(f64, f64, f64)>, lo: f64, hi: f64, p: f64, width: f64) -> Option<f64> {
+    let (lo_prev, hi_prev, p_prev) = last?;
+    let sum = |d: f64, d_prev: f64, moved: f64| (0.0 < d && d < d_prev).then(|| (d * moved / (d_prev - d)).min(MAX_LEAP * d));
+    let q = if lo > lo_prev && hi == hi_prev {
+        lo + sum(p - lo, p_prev - lo_prev, lo - lo_prev)?
+    } else if hi < hi_prev && lo == lo_prev {
+        hi - sum(hi - p, hi_prev - p_prev, hi_prev - hi)?
+    } else {
+        return None;
+    };
+    (lo + width < q && q < hi - width).then_some(q)
 }
 
 /// Make the end-of-step trial the committed history: give the member of a massless chain that
@@ -860,6 +894,26 @@ mod tests {
         }
         let y1 = 1.0 + h * (0..6).map(|j| B5[j] * k[j][0]).sum::<f64>();
         (y1, k, y1)
+    }
+
+    /// Regula falsi creeping up on a root at 1 from below (leads 0.5, then 0.25: ratio ½) and
+    /// down on a root at 2 from above (leads 1, then 0.5): the leap sums the series.
+    #[test]
+    fn a_leap_sums_the_leads_of_a_creeping_bracket() {
+        let close = |a: Option<f64>, b: f64| a.is_some_and(|a| (a - b).abs() < 1e-12);
+        // bracket (0, 4), prediction 0.5; the lower end moved there, prediction 0.75:
+        // 0.75 + 0.25·0.5/(0.5 − 0.25) = 1
+        assert!(close(leap(Some((0.0, 4.0, 0.5)), 0.5, 4.0, 0.75, 1e-6), 1.0));
+        // bracket (0, 4), prediction 3; the upper end moved there, prediction 2.5: 3 − 0.5·1/(1 − 0.5) = 2
+        assert!(close(leap(Some((0.0, 4.0, 3.0)), 0.0, 3.0, 2.5, 1e-6), 2.0));
+        // not creeping: both ends moved, or the lead did not shrink
+        assert_eq!(leap(Some((0.0, 4.0, 0.5)), 0.5, 3.0, 0.75, 1e-6), None);
+        assert_eq!(leap(Some((0.0, 4.0, 0.5)), 0.5, 4.0, 1.5, 1e-6), None);
+        assert_eq!(leap(None, 0.5, 4.0, 0.75, 1e-6), None);
+        // a leap that would not land inside the bracket by the width
+        assert_eq!(leap(Some((0.0, 1.01, 0.5)), 0.5, 1.01, 0.75, 0.02), None);
+        // leads that hardly shrink (1, then 0.99): at most MAX_LEAP leads on
+        assert!(close(leap(Some((0.0, 100.0, 1.0)), 1.0, 100.0, 1.99, 1e-6), 1.0 + MAX_LEAP * 0.99));
     }
 
     #[test]

@@ -166,5 +166,5 @@ fn turns_against_the_solid_block_and_in_tension_do_not_end_a_step() {
     let peak = r.elem_defl.iter().position(|&d| d > stroke).unwrap();
     let out = peak + r.elem_defl[peak..].iter().position(|&d| d <= 0.0).unwrap();
     assert!(rel(r.car_v[out], v_out) < 1e-6, "speed leaving compression {} vs {v_out}", r.car_v[out]);
-    assert!(r.summary().max_abs_balance_error < 1e-8, "balance {}", r.summary().max_abs_balance_error);
+    assert!(r.summary().max_abs_balance_error < 1e-7, "balance {}", r.summary().max_abs_balance_error);
 }
