@@ -18,7 +18,7 @@ use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{reached_end, Event, Recorder, SimResult, SolverStats};
-use crate::system::{rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
+use crate::system::{regimes_moved, rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -341,6 +341,7 @@ impl BracketEnd {
     fn probe(at: f64, m: &Model, w: &Watch, lay: &Layout, sc: &Scratch, y: &[f64]) -> BracketEnd {
         let mut end = BracketEnd::of(at, w, lay, &sc.leaves, y);
         end.ifaces.clone_from(&w.ifaces);
+        end.forces.reserve_exact(w.ifaces.iter().map(|&i| 2 + 2 * m.interfaces[i].leaves.len()).sum());
         for &i in &w.ifaces {
             end.forces.extend([sc.iface_force[i], sc.iface_defl[i]]);
             end.forces.extend(m.interfaces[i].leaves.iter().flat_map(|&l| [sc.leaves[l].f, sc.leaves[l].d]));
@@ -854,7 +855,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             f0.copy_from_slice(&st.f_new);
             for _ in 0..4 {
                 rhs_part(m, &lay, &hist, t, &y, &mut f0, &mut st.end, true, only, false)?;
-                let moved = st.end.jump.iter().any(|j| j.is_some()) || Watch::changed(m, &hist, &st.end, o.kinks()).is_some() || forces_moved(&hist, &st.end);
+                let moved = st.end.jump.iter().any(|j| j.is_some()) || regimes_moved(m, &hist, &st.end, o.kinks(), only) || forces_moved(&hist, &st.end);
                 if !moved {
                     break;
                 }

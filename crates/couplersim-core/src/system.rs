@@ -712,6 +712,18 @@ impl Watch {
     }
 }
 
+/// Is any car, or any element of the interfaces `only` (all when None), in another regime in
+/// `end` than committed? [`Watch::changed`] for an evaluation of just those interfaces (the
+/// others' states are the committed ones), without building the watch.
+pub fn regimes_moved(m: &Model, h: &History, end: &Scratch, kinks: Option<f64>, only: Option<&[usize]>) -> bool {
+    let differs = |l: usize| m.leaves[l].element.regime_differs(&end.leaves[l], &h.leaves[l], kinks);
+    end.modes != h.modes
+        || match only {
+            Some(list) => list.iter().any(|&i| m.interfaces[i].leaves.iter().any(|&l| differs(l))),
+            None => (0..m.leaves.len()).any(differs),
+        }
+}
+
 /// The force of the interfaces `adj` on car j, as evaluated into `out`.
 fn pushing_force(m: &Model, j: usize, adj: &[usize], out: &Scratch) -> f64 {
     adj.iter().map(|&i| if m.interfaces[i].front == Some(j) { out.iface_force[i] } else { -out.iface_force[i] }).sum()
