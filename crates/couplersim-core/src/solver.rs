@@ -8,12 +8,13 @@
 //! and the step ends just past it, so the next step starts on the new branch. A turn of the
 //! motion that the law does not see (a rubber buffer's on its neutral line, in tension or
 //! against its solid block: [`crate::element::Element::free_turn`]) is located too, for the
-//! peaks there, but does not end the step. Dormand–Prince stages use the elements' frozen laws (the committed regime continued smoothly, see
+//! peaks there, but does not end the step. Dormand–Prince stages use the elements' frozen
+//! laws (the committed regime continued smoothly, see
 //! [`crate::element::Element::frozen_force`]: a rubber's branch and piece of curve, the
 //! elastic line of a spring, an unbroken bolt, a tube or a car body below yield; a hydraulic
 //! buffer at rest stays at rest in them, see [`crate::element::Element::rests`]): when only
-//! elements with a frozen law switched, the state there is the step's continuous extension; otherwise, and always with RK4, the step is taken
-//! again up to the switch.
+//! elements with a frozen law switched, the state there is the step's continuous extension;
+//! otherwise, and always with RK4, the step is taken again up to the switch.
 use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
