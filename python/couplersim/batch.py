@@ -137,8 +137,9 @@ def simulate_many(
     deflections) are then taken over the committed states, the states at each located switch
     and at each turn of a buffer inside a step, not over the output samples too: a force
     that peaks at a switch or a turn (a buffer's reversal, a tube's trigger force) comes out
-    the same, one that peaks inside a step can come out lower (a car's peak acceleration: by up to 0.3 % on the heavy
-    collision at rtol 1e-3; a spring contact, a damper at its highest speed).
+    the same, one that peaks inside a step can come out lower (a spring contact, a damper at
+    its highest speed; on the heavy collision at rtol 1e-3 every peak comes out as with the
+    samples).
 
     Each entry is a :class:`BatchRun` (``summary``, and ``result`` with ``full=True``) or a
     :class:`BatchError` (``index``, ``error``, ``message``, ``exception``) for a run that

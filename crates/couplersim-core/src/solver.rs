@@ -674,9 +674,9 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
 /// peaks (forces, accelerations, deflections) are then those of the committed states and of
 /// the states at each located switch and free turn: a force that peaks at a switch or a turn
 /// (a buffer's reversal, a tube's trigger) comes out the same, one that peaks inside a step
-/// can come out lower (a car's acceleration: by up to 0.3 % on the heavy collision at rtol
-/// 1e-3; a spring contact or a damper at its highest speed). `max_abs_balance_error` is then
-/// over the committed states.
+/// can come out lower (a spring contact or a damper at its highest speed; on the heavy
+/// collision at rtol 1e-3 every peak comes out as with the samples). `max_abs_balance_error`
+/// is then over the committed states.
 pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
     o.validate()?;
     let start = std::time::Instant::now();
