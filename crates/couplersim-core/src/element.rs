@@ -969,24 +969,32 @@ impl Element {
         }
     }
 
-    /// Where between two trial states `a` (in the committed regime of `c`) and `b` (in another)
-    /// the regime probably switches, as a fraction of the way from a to b when deflection,
-    /// force and rate move linearly: the first crossing of a threshold of the regime that `a`
-    /// is in (a turn of the motion, a knot of the curve it follows with `kinks`, a yield
-    /// point). Only a guess for the event location, which checks the regime itself; None when
-    /// the element knows none.
-    pub fn switch_fraction(&self, c: &LeafState, a: &LeafState, b: &LeafState, kinks: Option<f64>) -> Option<f64> {
+    /// Where between two trial states `a` (in the committed regime of `c`) and `b` (in another,
+    /// `span` seconds later) the regime probably switches, as a fraction of the way from a to
+    /// b: the first crossing of a threshold of the regime that `a` is in (a turn of the
+    /// motion, a knot of the curve it follows with `kinks`, a yield point). A threshold of the
+    /// deflection is reached where a's own rate takes it (Newton's step from a), when that
+    /// lies between them; any other where force, rate or plastic stroke moving linearly from
+    /// a to b would cross it (a far b, such as the end of a long step, is a poor guide to a
+    /// curved path, which a's rate follows). Only a guess for the event location, which
+    /// checks the regime itself; None when the element knows none.
+    pub fn switch_fraction(&self, c: &LeafState, a: &LeafState, b: &LeafState, span: f64, kinks: Option<f64>) -> Option<f64> {
         let mut first = f64::INFINITY;
-        // strictly inside: a threshold at an end (a state right on it) tells nothing
-        let mut cross = |x0: f64, x1: f64, at: f64| {
+        // where a quantity going from x0 (at a) to x1 (at b) crosses `at`, strictly inside (a
+        // threshold at an end, a state right on it, tells nothing); with `slope`, its rate at
+        // a times span, Newton's step from a where that lands inside
+        let mut cross = |x0: f64, x1: f64, at: f64, slope: Option<f64>| {
             if (x0 < at && at < x1) || (x0 > at && at > x1) {
-                first = first.min((at - x0) / (x1 - x0));
+                let newton = slope.map_or(f64::NAN, |k| (at - x0) / k);
+                first = first.min(if 0.0 < newton && newton < 1.0 { newton } else { (at - x0) / (x1 - x0) });
             }
         };
+        // the deflection moves at a's rate: its change over the span if it kept that
+        let dd = Some(a.rate * span);
         // the knots that count as kinks (see regime_differs), with their slope changes
-        let knots = |x0: f64, x1: f64, xs: &[f64], bend: &[f64], cross: &mut dyn FnMut(f64, f64, f64)| {
+        let knots = |x0: f64, x1: f64, slope: Option<f64>, xs: &[f64], bend: &[f64], cross: &mut dyn FnMut(f64, f64, f64, Option<f64>)| {
             if let Some(c) = kinks {
-                xs.iter().zip(bend).filter(|(_, &b)| b > c).for_each(|(&x, _)| cross(x0, x1, x));
+                xs.iter().zip(bend).filter(|(_, &b)| b > c).for_each(|(&x, _)| cross(x0, x1, x, slope));
             }
         };
         // a turn of the motion counts once the speed is beyond the dead band the other way
@@ -996,61 +1004,61 @@ impl Element {
         match self {
             Element::Rubber(r) => {
                 if let Some(at) = turn {
-                    cross(a.rate, b.rate, at);
+                    cross(a.rate, b.rate, at, None);
                 }
-                cross(a.d, b.d, 0.0);
-                cross(a.d, b.d, r.stroke);
+                cross(a.d, b.d, 0.0, dd);
+                cross(a.d, b.d, r.stroke, dd);
                 if let Some(curve) = r.curve_of(a.branch) {
                     // a curve is left when the motion turns back past the committed point
-                    cross(a.d, b.d, c.d.clamp(0.0, r.stroke));
-                    knots(a.d, b.d, curve.xs(), curve.bends(), &mut cross);
+                    cross(a.d, b.d, c.d.clamp(0.0, r.stroke), dd);
+                    knots(a.d, b.d, dd, curve.xs(), curve.bends(), &mut cross);
                 } else if a.branch == branch::NEUTRAL {
                     // the neutral line meets the curve of its direction
-                    cross(a.d, b.d, a.hs);
-                    cross(a.d, b.d, b.hs);
+                    cross(a.d, b.d, a.hs, dd);
+                    cross(a.d, b.d, b.hs, dd);
                 }
             }
             Element::Tube { k, trigger, plateau, .. } => {
                 if plastic {
                     if let Some(at) = turn {
-                        cross(a.rate, b.rate, at);
+                        cross(a.rate, b.rate, at, None);
                     }
-                    knots(a.p, b.p, plateau.xs(), plateau.bends(), &mut cross);
+                    knots(a.p, b.p, None, plateau.xs(), plateau.bends(), &mut cross);
                 } else {
                     let yield_c = if c.flags & flag::TRIGGERED != 0 { plateau.eval(c.p) } else { *trigger };
-                    cross(a.d, b.d, c.p + yield_c / k);
+                    cross(a.d, b.d, c.p + yield_c / k, dd);
                 }
             }
             Element::Body { curve, .. } => {
                 if plastic {
                     if let Some(at) = turn {
-                        cross(a.rate, b.rate, at);
+                        cross(a.rate, b.rate, at, None);
                     }
-                    knots(a.d, b.d, curve.xs(), curve.bends(), &mut cross);
+                    knots(a.d, b.d, dd, curve.xs(), curve.bends(), &mut cross);
                 } else {
-                    cross(a.d, b.d, c.max_d.max(0.0));
+                    cross(a.d, b.d, c.max_d.max(0.0), dd);
                 }
             }
             Element::Crush { force, .. } => {
                 if plastic {
                     if let Some(at) = turn {
-                        cross(a.rate, b.rate, at);
+                        cross(a.rate, b.rate, at, None);
                     }
                 } else {
-                    cross(a.f, b.f, *force);
+                    cross(a.f, b.f, *force, None);
                 }
             }
             Element::Hydraulic { map, .. } => {
                 for at in [0.0, REVERSAL_DEADBAND, -REVERSAL_DEADBAND] {
-                    cross(a.rate, b.rate, at);
+                    cross(a.rate, b.rate, at, None);
                 }
-                knots(a.d, b.d, &map.strokes, &map.stroke_bend, &mut cross);
-                knots(a.rate.max(0.0), b.rate.max(0.0), &map.velocities, &map.velocity_bend, &mut cross);
+                knots(a.d, b.d, dd, &map.strokes, &map.stroke_bend, &mut cross);
+                knots(a.rate.max(0.0), b.rate.max(0.0), None, &map.velocities, &map.velocity_bend, &mut cross);
             }
-            Element::Gap { gap, .. } => cross(a.d, b.d, *gap),
+            Element::Gap { gap, .. } => cross(a.d, b.d, *gap, dd),
             Element::Bolt { k, fs, travel, .. } => match (c.flags & flag::BROKEN != 0, travel) {
-                (false, _) => cross(a.d, b.d, fs / k),
-                (true, Some(t)) => cross(a.d, b.d, c.p + t),
+                (false, _) => cross(a.d, b.d, fs / k, dd),
+                (true, Some(t)) => cross(a.d, b.d, c.p + t, dd),
                 (true, None) => {}
             },
             Element::LinearSpring { .. } | Element::LinearDamper { .. } | Element::QuadraticDamper { .. } => {}

@@ -373,7 +373,7 @@ fn predict_switch(m: &Model, hist: &History, w: &Watch, lo: &BracketEnd, hi: &Br
     for (k, &l) in w.leaves.iter().enumerate() {
         let el = &m.leaves[l].element;
         if w.differs(m, l, &hi.leaves[k], &hist.leaves[l]) {
-            first = first.min(el.switch_fraction(&hist.leaves[l], &lo.leaves[k], &hi.leaves[k], w.kinks)?);
+            first = first.min(el.switch_fraction(&hist.leaves[l], &lo.leaves[k], &hi.leaves[k], hi.at - lo.at, w.kinks)?);
         }
     }
     for (k, &(j, _)) in w.cars.iter().enumerate() {

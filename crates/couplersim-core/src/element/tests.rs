@@ -561,6 +561,23 @@ fn a_turn_on_a_straight_branch_of_a_rubber_is_free() {
     assert!(!e.free_turn(&low, &rise));
 }
 
+/// The guess of where a deflection threshold lies between two states: Newton's step from the
+/// first (its rate) where that lands between them, else the straight line between the two.
+#[test]
+fn a_switch_is_guessed_from_the_rate_of_the_state_before_it() {
+    // a gap closing at 200 mm: from 0 at 1 m/s, 0.5 m reached 1 s later (the motion slowing)
+    let e = el(ElementKind::Gap { gap: 0.2, k: 1e6 });
+    let a = LeafState { d: 0.0, rate: 1.0, ..v0() };
+    let b = LeafState { d: 0.5, rate: 0.1, ..v0() };
+    // Newton: 0.2 / (1 m/s · 1 s) = 0.2 of the way (the line from a to b: 0.4)
+    assert_close!(e.switch_fraction(&a, &a, &b, 1.0, None).unwrap(), 0.2);
+    // at 0.1 m/s Newton's step would go 2 s, beyond b: the line
+    let slow = LeafState { rate: 0.1, ..a };
+    assert_close!(e.switch_fraction(&slow, &slow, &b, 1.0, None).unwrap(), 0.4);
+    // no crossing between them: no guess
+    assert_eq!(e.switch_fraction(&a, &a, &LeafState { d: 0.1, ..b }, 1.0, None), None);
+}
+
 #[test]
 fn rubber_tension_spring() {
     let e = rubber(5e7);
