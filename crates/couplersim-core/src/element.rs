@@ -545,6 +545,22 @@ impl Element {
         }
     }
 
+    /// Does [`Element::prepare_frozen`] give the same for the committed states `a` and `b`? It
+    /// reads only these of them, bit for bit (a rubber nearly all): a commit that leaves them
+    /// as they were keeps the element's constants.
+    pub fn same_preparation(&self, a: &LeafState, b: &LeafState) -> bool {
+        let eq = |x: f64, y: f64| x.to_bits() == y.to_bits();
+        match self {
+            Element::Rubber(_) => {
+                eq(a.d, b.d) && eq(a.f, b.f) && eq(a.a_d, b.a_d) && eq(a.a_f, b.a_f) && eq(a.hs, b.hs) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
+            }
+            Element::Tube { .. } => eq(a.p, b.p) && a.flags == b.flags && a.branch == b.branch,
+            Element::Body { .. } => eq(a.max_d, b.max_d) && a.branch == b.branch,
+            Element::Bolt { .. } => a.flags == b.flags,
+            Element::LinearSpring { .. } | Element::Gap { .. } | Element::Crush { .. } | Element::LinearDamper { .. } | Element::QuadraticDamper { .. } | Element::Hydraulic { .. } => true,
+        }
+    }
+
     /// [`Element::prepare`], with what the frozen law needs ([`Element::frozen_force`]) for the
     /// kinks of `min_change`, and the deflections over which it equals the ordinary law,
     /// widened by `slack` (m).

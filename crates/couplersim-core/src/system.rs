@@ -138,8 +138,8 @@ impl History {
     /// Commit the trial states of an evaluation.
     pub fn take(&mut self, m: &Model, end: &Scratch) {
         for (l, leaf) in m.leaves.iter().enumerate() {
-            // unchanged committed state (bit for bit): its constants stay
-            if !same_bits(&self.leaves[l], &end.leaves[l]) {
+            // unchanged in what they depend on (bit for bit): its constants stay
+            if !leaf.element.same_preparation(&self.leaves[l], &end.leaves[l]) {
                 self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change, self.frozen_slack);
             }
         }
@@ -153,12 +153,6 @@ impl History {
         self.series.copy_from_slice(&end.series);
         self.modes.copy_from_slice(&end.modes);
     }
-}
-
-/// Are two states equal bit for bit in what [`crate::element::Element::prepare`] reads?
-fn same_bits(a: &LeafState, b: &LeafState) -> bool {
-    let eq = |x: f64, y: f64| x.to_bits() == y.to_bits();
-    eq(a.d, b.d) && eq(a.f, b.f) && eq(a.a_d, b.a_d) && eq(a.a_f, b.a_f) && eq(a.p, b.p) && eq(a.max_d, b.max_d) && eq(a.hs, b.hs) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
 }
 
 /// Trial quantities written by one evaluation.

@@ -578,6 +578,48 @@ fn a_switch_is_guessed_from_the_rate_of_the_state_before_it() {
     assert_eq!(e.switch_fraction(&a, &a, &LeafState { d: 0.1, ..b }, 1.0, None), None);
 }
 
+/// Committed states that `same_preparation` calls alike give the same constants, bit for bit:
+/// along random paths of every kind of element, the next commit against the last, and the last
+/// with each field changed in turn.
+#[test]
+fn states_alike_in_what_the_preparation_reads_give_the_same_constants() {
+    let elements = [rubber(5e7), tube_flat(), tube_sloped(), bolt(Some(0.1)), body(), el(ElementKind::LinearSpring { k: 1e6 })];
+    let prep = |e: &Element, c: &LeafState| format!("{:?}", e.prepare_frozen(c, 0.01, 1e-9));
+    let mut rng = Lcg(7);
+    let mut alike = 0;
+    for e in &elements {
+        let mut c = v0();
+        for _ in 0..400 {
+            let d = (c.d + rng.range(-0.02, 0.03)).clamp(-0.01, 0.3);
+            let s = e.trial(&c, d, d - c.d);
+            let mut variants = vec![s];
+            for k in 0..8 {
+                let mut v = c;
+                match k {
+                    0 => v.d += 1e-3,
+                    1 => v.f += 1.0,
+                    2 => v.rate = -v.rate - 1.0,
+                    3 => v.p += 1e-3,
+                    4 => v.max_d += 1e-3,
+                    5 => v.work += 1.0,
+                    6 => v.a_d += 1e-3,
+                    _ => v.hs += 1e-3,
+                }
+                variants.push(v);
+            }
+            for v in &variants {
+                if e.same_preparation(&c, v) {
+                    alike += 1;
+                    assert_eq!(prep(e, &c), prep(e, v), "{e:?}: {c:?} and {v:?}");
+                }
+            }
+            c = s;
+        }
+    }
+    // the check saw enough pairs called alike to mean something
+    assert!(alike > 2000, "{alike} pairs alike");
+}
+
 #[test]
 fn rubber_tension_spring() {
     let e = rubber(5e7);
