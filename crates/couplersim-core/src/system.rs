@@ -138,7 +138,7 @@ impl History {
     /// Commit the trial states of an evaluation.
     pub fn take(&mut self, m: &Model, end: &Scratch) {
         for (l, leaf) in m.leaves.iter().enumerate() {
-            // unchanged in what they depend on (bit for bit): its constants stay
+            // a state unchanged in what the constants depend on (bit for bit) keeps them
             if !leaf.element.same_preparation(&self.leaves[l], &end.leaves[l]) {
                 self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change, self.frozen_slack);
             }
