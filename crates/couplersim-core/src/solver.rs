@@ -330,22 +330,22 @@ struct BracketEnd {
     /// each of its elements, in that order (the peaks at a switch, see
     /// [`crate::result::Recorder::track_bracket_peaks`])
     ifaces: Vec<usize>,
-    forces: Vec<f64>,
+    peaks: Vec<f64>,
 }
 
 impl BracketEnd {
     fn of(at: f64, w: &Watch, lay: &Layout, leaves: &[LeafState], y: &[f64]) -> BracketEnd {
         let v = w.cars.iter().map(|c| y[lay.v + c.0]).collect();
-        BracketEnd { at, leaves: w.leaves.iter().map(|&l| leaves[l]).collect(), v, ifaces: Vec::new(), forces: Vec::new() }
+        BracketEnd { at, leaves: w.leaves.iter().map(|&l| leaves[l]).collect(), v, ifaces: Vec::new(), peaks: Vec::new() }
     }
 
     fn probe(at: f64, m: &Model, w: &Watch, lay: &Layout, sc: &Scratch, y: &[f64]) -> BracketEnd {
         let mut end = BracketEnd::of(at, w, lay, &sc.leaves, y);
         end.ifaces.clone_from(&w.ifaces);
-        end.forces.reserve_exact(w.ifaces.iter().map(|&i| 2 + 2 * m.interfaces[i].leaves.len()).sum());
+        end.peaks.reserve_exact(w.ifaces.iter().map(|&i| 2 + 2 * m.interfaces[i].leaves.len()).sum());
         for &i in &w.ifaces {
-            end.forces.extend([sc.iface_force[i], sc.iface_defl[i]]);
-            end.forces.extend(m.interfaces[i].leaves.iter().flat_map(|&l| [sc.leaves[l].f, sc.leaves[l].d]));
+            end.peaks.extend([sc.iface_force[i], sc.iface_defl[i]]);
+            end.peaks.extend(m.interfaces[i].leaves.iter().flat_map(|&l| [sc.leaves[l].f, sc.leaves[l].d]));
         }
         end
     }
@@ -796,7 +796,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             // locate the first switch: [lo, hi] with no switch at lo, a switch at hi, on the
             // step's interpolant
             let (before, hi, hit) = locate_switch(m, &lay, &hist, &watch, t, hs, width, from, &y, &f0, &mut st)?;
-            rec.track_bracket_peaks(m, &before.ifaces, &before.forces);
+            rec.track_bracket_peaks(m, &before.ifaces, &before.peaks);
             // free turns only (the law does not see them): the step goes on past them, to the
             // switches left, if any. The turn is a peak of deflections, forces and
             // accelerations that the step's ends do not hold: they are taken at the turn.
