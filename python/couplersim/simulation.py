@@ -97,7 +97,9 @@ def simulate(
     ``progress(t_s)`` is called now and then with the simulated time; returning False cancels
     the run (:class:`~couplersim.Cancelled`).
 
-    The computation runs with the GIL released, so other Python threads keep running.
+    The computation runs with the GIL released, so other Python threads keep running. On a
+    machine of more than one core the output samples inside the steps are evaluated on a
+    second thread while the steps go on (the same result bit for bit).
 
     Raises :class:`~couplersim.ModelError` for invalid input and
     :class:`~couplersim.SimulationError` when the run stops early.

@@ -6,7 +6,8 @@
 //! Usage: cargo run --release --example bench_heavy -- MODEL.json [N] [dopri5|rk4|both]
 //! Environment: RTOL sets the dopri5 rtol (default 1e-3), H_MAX its largest step, RK4_DT=seconds the RK4 step (default 4e-4),
 //! KINK_MIN sets kink_min_change (default: automatic), NO_KINKS=1 runs with locate_kinks = false, NO_EVENTS=1 with locate_events = false,
-//! SUMMARY=1 keeps only the summary (no time series: `simulate_with(.., false, ..)`, as a batch of summaries).
+//! SUMMARY=1 keeps only the summary (no time series: `simulate_with(.., false, ..)`, as a batch of summaries),
+//! ONE_THREAD=1 evaluates the output samples on the stepping thread (`simulate_with(.., true, ..)`; else `simulate`).
 use couplersim_core::*;
 
 fn main() {
@@ -18,6 +19,7 @@ fn main() {
     let kinks = std::env::var("NO_KINKS").is_err();
     let events = std::env::var("NO_EVENTS").is_err();
     let series = std::env::var("SUMMARY").is_err();
+    let one_thread = std::env::var("ONE_THREAD").is_ok();
     let kink_min_change = std::env::var("KINK_MIN").ok().map(|s| s.parse().expect("KINK_MIN"));
     let base = Options { t_end: 5.0, output_dt: Some(1e-3), locate_kinks: kinks, kink_min_change, locate_events: events, ..Default::default() };
     let mut cases = Vec::new();
@@ -35,7 +37,7 @@ fn main() {
         let mut last = None;
         for _ in 0..n {
             let t0 = std::time::Instant::now();
-            let r = simulate_with(&model, &o, series, &mut |_| true).expect("run");
+            let r = if series && !one_thread { simulate(&model, &o, &mut |_| true) } else { simulate_with(&model, &o, series, &mut |_| true) }.expect("run");
             walls.push(t0.elapsed().as_secs_f64());
             last = Some(r);
         }

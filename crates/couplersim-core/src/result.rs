@@ -1,12 +1,13 @@
 //! Output sampling (separate from stepping) and the results: time series of cars, interfaces,
 //! elements and energies, and the end figures in the paper's categories.
 use crate::element::{branch, Category};
-use crate::error::Result;
+use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::solver::{Method, Options};
 use crate::system::{rhs, History, Layout, Scratch};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::mpsc::{Receiver, SyncSender};
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolverStats {
@@ -149,37 +150,120 @@ pub(crate) fn reached_end(t: f64, t_end: f64) -> bool {
     t >= t_end - 1e-12 * t_end.max(1.0)
 }
 
-pub(crate) struct Recorder {
-    out: SimResult,
-    /// keep the time series (else only the first and the last state are recorded, for the
-    /// summary, and no sample inside a step is evaluated)
-    series: bool,
-    output_dt: Option<f64>,
-    next_k: u64,
-    t_end: f64,
-    e0: f64,
-    ytmp: Vec<f64>,
-    ftmp: Vec<f64>,
-    pub rhs_evals: u64,
-    peak_elem_force: Vec<f64>,
-    /// largest element deflections at the samples, located switches and free turns (the
-    /// committed states hold theirs in `max_d`)
-    max_elem_defl: Vec<f64>,
-    peak_iface_force: Vec<f64>,
-    max_iface_defl: Vec<f64>,
-    peak_accel: Vec<f64>,
-    max_balance: f64,
+/// Largest values over a run: element and interface forces and deflections, car accelerations.
+#[derive(Debug, Clone)]
+struct Peaks {
+    elem_force: Vec<f64>,
+    /// over the samples, located switches and free turns (the committed states hold theirs
+    /// in `max_d`)
+    elem_defl: Vec<f64>,
+    iface_force: Vec<f64>,
+    iface_defl: Vec<f64>,
+    accel: Vec<f64>,
 }
 
-impl Recorder {
-    pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64, series: bool) -> Recorder {
+impl Peaks {
+    fn new(m: &Model) -> Peaks {
+        Peaks {
+            elem_force: vec![0.0; m.leaves.len()],
+            elem_defl: vec![f64::NEG_INFINITY; m.leaves.len()],
+            iface_force: vec![0.0; m.interfaces.len()],
+            iface_defl: vec![0.0; m.interfaces.len()],
+            accel: vec![0.0; m.cars.len()],
+        }
+    }
+
+    fn track(&mut self, lay: &Layout, sc: &Scratch) {
+        for (l, s) in sc.leaves.iter().enumerate() {
+            self.elem_force[l] = self.elem_force[l].max(s.f);
+            self.elem_defl[l] = self.elem_defl[l].max(s.d);
+        }
+        for i in 0..sc.iface_force.len() {
+            self.iface_force[i] = self.iface_force[i].max(sc.iface_force[i]);
+            self.iface_defl[i] = self.iface_defl[i].max(sc.iface_defl[i]);
+        }
+        for j in 0..lay.n_cars {
+            self.accel[j] = self.accel[j].max(sc.car_accel[j].abs());
+        }
+    }
+
+    /// The peaks of both.
+    fn merge(&mut self, other: &Peaks) {
+        let most = |a: &mut Vec<f64>, b: &Vec<f64>| a.iter_mut().zip(b).for_each(|(x, &y)| *x = x.max(y));
+        most(&mut self.elem_force, &other.elem_force);
+        most(&mut self.elem_defl, &other.elem_defl);
+        most(&mut self.iface_force, &other.iface_force);
+        most(&mut self.iface_defl, &other.iface_defl);
+        most(&mut self.accel, &other.accel);
+    }
+}
+
+/// Time of output sample k on the grid of interval dt (the last one at t_end).
+fn sample_time(k: u64, dt: f64, t_end: f64) -> f64 {
+    (k as f64 * dt).min(t_end)
+}
+
+fn leaf_work(m: &Model, lay: &Layout, y: &[f64], sc: &Scratch, l: usize) -> f64 {
+    match m.leaves[l].work_index {
+        Some(q) => y[lay.w_rate + q],
+        None => sc.leaves[l].work,
+    }
+}
+
+/// Energy figures of a state: (kinetic, friction, couplers, car bodies, interfaces, balance
+/// error relative to the initial energy e0).
+fn energies(m: &Model, lay: &Layout, e0: f64, y: &[f64], sc: &Scratch) -> [f64; 6] {
+    let ke: f64 = m.cars.iter().enumerate().map(|(j, c)| 0.5 * c.mass * y[lay.v + j].powi(2)).sum();
+    let fr: f64 = y[lay.w_fric..lay.w_fric + lay.n_cars].iter().sum();
+    let wi: f64 = y[lay.w_iface..lay.w_fric].iter().sum();
+    let (mut cp, mut cb) = (0.0, 0.0);
+    for (l, leaf) in m.leaves.iter().enumerate() {
+        let w = leaf_work(m, lay, y, sc, l);
+        match leaf.category {
+            Category::Coupler => cp += w,
+            Category::CarBody => cb += w,
+        }
+    }
+    let err = (e0 - ke - fr - cp - cb) / e0.max(f64::MIN_POSITIVE);
+    [ke, fr, cp, cb, wi, err]
+}
+
+/// Work for a [`Sampler`]: the rows it records, in the order of the jobs.
+#[derive(Debug, Clone)]
+pub(crate) enum Job {
+    /// the samples `first..end` of the output grid, strictly inside the step from (t0, y0, f0)
+    /// to (t1, y1, f1), evaluated on the history committed at t0
+    Inside { first: u64, end: u64, t0: f64, t1: f64, y0: Vec<f64>, f0: Vec<f64>, y1: Vec<f64>, f1: Vec<f64>, hist: History },
+    /// a sample of a committed state, evaluated in `sc`
+    At { t: f64, y: Vec<f64>, sc: Scratch },
+}
+
+/// The rows of the time series, and the evaluations of the output samples inside the steps
+/// with their peaks: on the stepping thread, or on a thread of its own while the steps go on
+/// (the same evaluations in the same order either way).
+pub(crate) struct Sampler {
+    rows: SimResult,
+    peaks: Peaks,
+    e0: f64,
+    dt: f64,
+    t_end: f64,
+    ytmp: Vec<f64>,
+    ftmp: Vec<f64>,
+    stage: Scratch,
+    rhs_evals: u64,
+    /// on a thread of its own: the first evaluation that failed (the jobs after it are skipped)
+    error: Option<SimError>,
+}
+
+impl Sampler {
+    pub fn new(m: &Model, lay: &Layout, o: &Options, e0: f64, series: bool) -> Sampler {
         // room for every sample on a fixed output grid (no regrowth of the big series), up to
         // 256 MiB in all: a finer grid grows as it goes
         let (n, ni, nl) = (m.cars.len(), m.interfaces.len(), m.leaves.len());
         let width = 1 + 4 * n + 2 * ni + 5 * nl + 7;
         let samples = o.output_dt.filter(|_| series).map_or(0, |dt| ((o.t_end / dt).ceil() as usize).saturating_add(2).min((32 << 20) / width));
         let room = |width: usize| Vec::with_capacity(samples.saturating_mul(width));
-        let out = SimResult {
+        let rows = SimResult {
             car_names: m.cars.iter().map(|c| c.name.clone()).collect(),
             iface_names: m.interfaces.iter().map(|i| i.name.clone()).collect(),
             elem_names: m.leaves.iter().map(|l| l.name.clone()).collect(),
@@ -204,110 +288,224 @@ impl Recorder {
             e_balance_error: room(1),
             ..Default::default()
         };
-        Recorder {
-            out,
-            series,
-            output_dt: o.output_dt,
-            next_k: 1,
-            t_end: o.t_end,
+        Sampler {
+            rows,
+            peaks: Peaks::new(m),
             e0,
+            dt: o.output_dt.unwrap_or(f64::INFINITY),
+            t_end: o.t_end,
             ytmp: vec![0.0; lay.len],
             ftmp: vec![0.0; lay.len],
+            stage: Scratch::new(m),
             rhs_evals: 0,
-            peak_elem_force: vec![0.0; m.leaves.len()],
-            max_elem_defl: vec![f64::NEG_INFINITY; m.leaves.len()],
-            peak_iface_force: vec![0.0; m.interfaces.len()],
-            max_iface_defl: vec![0.0; m.interfaces.len()],
-            peak_accel: vec![0.0; m.cars.len()],
-            max_balance: 0.0,
+            error: None,
         }
     }
 
-    fn leaf_work(m: &Model, lay: &Layout, y: &[f64], sc: &Scratch, l: usize) -> f64 {
-        match m.leaves[l].work_index {
-            Some(q) => y[lay.w_rate + q],
-            None => sc.leaves[l].work,
+    /// Do a job on a thread of its own: a failure is kept for the stepping thread to report.
+    pub fn run(&mut self, m: &Model, lay: &Layout, job: &Job) {
+        if self.error.is_some() {
+            return;
+        }
+        match job {
+            Job::Inside { first, end, t0, t1, y0, f0, y1, f1, hist } => {
+                if let Err(e) = self.inside(m, lay, hist, *first..*end, *t0, y0, f0, *t1, y1, f1) {
+                    self.error = Some(e);
+                }
+            }
+            Job::At { t, y, sc } => self.record(m, lay, *t, y, sc),
         }
     }
 
-    /// Energy figures of a state: (kinetic, friction, couplers, car bodies, interfaces, balance error).
-    fn energies(&self, m: &Model, lay: &Layout, y: &[f64], sc: &Scratch) -> [f64; 6] {
-        let ke: f64 = m.cars.iter().enumerate().map(|(j, c)| 0.5 * c.mass * y[lay.v + j].powi(2)).sum();
-        let fr: f64 = y[lay.w_fric..lay.w_fric + lay.n_cars].iter().sum();
-        let wi: f64 = y[lay.w_iface..lay.w_fric].iter().sum();
-        let (mut cp, mut cb) = (0.0, 0.0);
-        for (l, leaf) in m.leaves.iter().enumerate() {
-            let w = Self::leaf_work(m, lay, y, sc, l);
-            match leaf.category {
-                Category::Coupler => cp += w,
-                Category::CarBody => cb += w,
+    /// Record the samples `ks` strictly inside (t0, t1) by cubic Hermite interpolation of the
+    /// state; element states there are trials from the history committed at t0.
+    #[allow(clippy::too_many_arguments)]
+    fn inside(&mut self, m: &Model, lay: &Layout, hist: &History, ks: std::ops::Range<u64>, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64]) -> Result<()> {
+        let h = t1 - t0;
+        for k in ks {
+            let ts = sample_time(k, self.dt, self.t_end);
+            for (i, x) in self.ytmp.iter_mut().enumerate() {
+                *x = crate::solver::hermite(i, (ts - t0) / h, h, y0, f0, y1, f1);
+            }
+            rhs(m, lay, hist, ts, &self.ytmp, &mut self.ftmp, &mut self.stage)?;
+            self.rhs_evals += 1;
+            self.peaks.track(lay, &self.stage);
+            push_row(&mut self.rows, m, lay, self.e0, ts, &self.ytmp, &self.stage);
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
+        push_row(&mut self.rows, m, lay, self.e0, t, y, sc);
+    }
+
+    /// The failure of a job done on a thread of its own, if any.
+    pub fn take_error(&mut self) -> Option<SimError> {
+        self.error.take()
+    }
+}
+
+/// Record the state y at t, evaluated in `sc`, as a row of the series in `o`.
+fn push_row(o: &mut SimResult, m: &Model, lay: &Layout, e0: f64, t: f64, y: &[f64], sc: &Scratch) {
+    o.time.push(t);
+    let n = lay.n_cars;
+    o.car_u.extend_from_slice(&y[lay.u..lay.u + n]);
+    o.car_v.extend_from_slice(&y[lay.v..lay.v + n]);
+    o.car_a.extend_from_slice(&sc.car_accel);
+    o.car_friction.extend_from_slice(&sc.friction_force);
+    o.iface_force.extend_from_slice(&sc.iface_force);
+    o.iface_defl.extend_from_slice(&sc.iface_defl);
+    o.elem_defl.extend(sc.leaves.iter().map(|s| s.d));
+    o.elem_force.extend(sc.leaves.iter().map(|s| s.f));
+    o.elem_branch.extend(sc.leaves.iter().map(|s| s.branch as f64));
+    o.elem_work.extend((0..sc.leaves.len()).map(|l| leaf_work(m, lay, y, sc, l)));
+    let first = o.elem_stored.len();
+    o.elem_stored.extend(m.leaves.iter().zip(&sc.leaves).map(|(leaf, s)| leaf.element.stored_energy(s)));
+    let stored: f64 = o.elem_stored[first..].iter().sum();
+    let e = energies(m, lay, e0, y, sc);
+    o.e_kinetic.push(e[0]);
+    o.e_friction.push(e[1]);
+    o.e_couplers.push(e[2]);
+    o.e_car_bodies.push(e[3]);
+    o.e_stored.push(stored);
+    o.e_interfaces.push(e[4]);
+    o.e_balance_error.push(e[5]);
+}
+
+/// Where the samples are evaluated and recorded.
+pub(crate) enum Samples {
+    Here(Box<Sampler>),
+    Aside(Aside),
+}
+
+/// Jobs sent to a sampler aside at once: waking its thread costs more than a sample.
+const JOBS_PER_BATCH: usize = 32;
+
+/// The way to a sampler on a thread of its own: jobs go out in batches, and come back done for
+/// their buffers to be used again.
+pub(crate) struct Aside {
+    /// None once the last batch has gone
+    jobs: Option<SyncSender<Vec<Job>>>,
+    spent: Receiver<Vec<Job>>,
+    batch: Vec<Job>,
+    /// jobs done whose buffers are free
+    pool: Vec<Job>,
+}
+
+impl Aside {
+    pub fn new(jobs: SyncSender<Vec<Job>>, spent: Receiver<Vec<Job>>) -> Aside {
+        Aside { jobs: Some(jobs), spent, batch: Vec::with_capacity(JOBS_PER_BATCH), pool: Vec::new() }
+    }
+
+    fn push(&mut self, job: Job) {
+        self.batch.push(job);
+        if self.batch.len() >= JOBS_PER_BATCH {
+            self.flush();
+        }
+    }
+
+    fn flush(&mut self) {
+        if let (Some(jobs), false) = (&self.jobs, self.batch.is_empty()) {
+            let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(JOBS_PER_BATCH));
+            // a sampler that has gone (it panicked) is reported when it is joined
+            let _ = jobs.send(batch);
+        }
+    }
+
+    /// A job done, for its buffers, if there is one.
+    fn spare(&mut self) -> Option<Job> {
+        if self.pool.is_empty() {
+            while let Ok(done) = self.spent.try_recv() {
+                self.pool.extend(done.into_iter().filter(|j| matches!(j, Job::Inside { .. })));
             }
         }
-        let err = (self.e0 - ke - fr - cp - cb) / self.e0.max(f64::MIN_POSITIVE);
-        [ke, fr, cp, cb, wi, err]
+        self.pool.pop()
     }
 
+    /// Send what is left: the sampler ends once it has done it.
+    fn close(&mut self) {
+        self.flush();
+        self.jobs = None;
+    }
+}
+
+/// What the stepping records: the samples (see [`Sampler`]), the peaks it sees itself and the
+/// largest balance error over the committed states.
+pub(crate) struct Recorder {
+    samples: Samples,
+    /// keep the time series (else only the first and the last state are recorded, for the
+    /// summary, and no sample inside a step is evaluated)
+    series: bool,
+    output_dt: Option<f64>,
+    next_k: u64,
+    t_end: f64,
+    e0: f64,
+    peaks: Peaks,
+    max_balance: f64,
+    /// time of the last sample recorded
+    last_t: f64,
+}
+
+impl Recorder {
+    pub fn new(m: &Model, o: &Options, e0: f64, series: bool, samples: Samples) -> Recorder {
+        Recorder { samples, series, output_dt: o.output_dt, next_k: 1, t_end: o.t_end, e0, peaks: Peaks::new(m), max_balance: 0.0, last_t: f64::NEG_INFINITY }
+    }
+
+    /// Record a committed state (evaluated in `sc`) as a sample.
     pub fn record(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
-        let o = &mut self.out;
-        o.time.push(t);
-        let n = lay.n_cars;
-        o.car_u.extend_from_slice(&y[lay.u..lay.u + n]);
-        o.car_v.extend_from_slice(&y[lay.v..lay.v + n]);
-        o.car_a.extend_from_slice(&sc.car_accel);
-        o.car_friction.extend_from_slice(&sc.friction_force);
-        o.iface_force.extend_from_slice(&sc.iface_force);
-        o.iface_defl.extend_from_slice(&sc.iface_defl);
-        o.elem_defl.extend(sc.leaves.iter().map(|s| s.d));
-        o.elem_force.extend(sc.leaves.iter().map(|s| s.f));
-        o.elem_branch.extend(sc.leaves.iter().map(|s| s.branch as f64));
-        o.elem_work.extend((0..sc.leaves.len()).map(|l| Self::leaf_work(m, lay, y, sc, l)));
-        let first = o.elem_stored.len();
-        o.elem_stored.extend(m.leaves.iter().zip(&sc.leaves).map(|(leaf, s)| leaf.element.stored_energy(s)));
-        let stored: f64 = o.elem_stored[first..].iter().sum();
-        let e = self.energies(m, lay, y, sc);
-        let o = &mut self.out;
-        o.e_kinetic.push(e[0]);
-        o.e_friction.push(e[1]);
-        o.e_couplers.push(e[2]);
-        o.e_car_bodies.push(e[3]);
-        o.e_stored.push(stored);
-        o.e_interfaces.push(e[4]);
-        o.e_balance_error.push(e[5]);
+        match &mut self.samples {
+            Samples::Here(s) => s.record(m, lay, t, y, sc),
+            Samples::Aside(aside) => aside.push(Job::At { t, y: y.to_vec(), sc: sc.clone() }),
+        }
+        self.last_t = t;
     }
 
     fn next_sample_time(&self) -> f64 {
+        self.next_sample_time_of(self.next_k)
+    }
+
+    fn next_sample_time_of(&self, k: u64) -> f64 {
         match self.output_dt {
-            Some(dt) => (self.next_k as f64 * dt).min(self.t_end),
+            Some(dt) => sample_time(k, dt, self.t_end),
             None => f64::INFINITY,
         }
     }
 
-    /// Record the samples strictly inside (t0, t1) by cubic Hermite interpolation of the state;
-    /// element states there are trials from the history committed at t0.
+    /// Record the samples strictly inside (t0, t1) (see [`Sampler`]); element states there are
+    /// trials from the history committed at t0.
     #[allow(clippy::too_many_arguments)]
-    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stage: &mut Scratch) -> Result<()> {
+    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64]) -> Result<()> {
         if !self.series {
             return Ok(());
         }
-        let h = t1 - t0;
         let eps = 1e-12 * t1.abs().max(1.0);
-        loop {
-            let ts = self.next_sample_time();
-            if !(ts < t1 - eps) {
-                return Ok(());
-            }
-            for (i, x) in self.ytmp.iter_mut().enumerate() {
-                *x = crate::solver::hermite(i, (ts - t0) / h, h, y0, f0, y1, f1);
-            }
-            let ytmp = std::mem::take(&mut self.ytmp);
-            let mut ftmp = std::mem::take(&mut self.ftmp);
-            rhs(m, lay, hist, ts, &ytmp, &mut ftmp, stage)?;
-            self.rhs_evals += 1;
-            self.track_peaks(lay, stage);
-            self.record(m, lay, ts, &ytmp, stage);
-            self.ytmp = ytmp;
-            self.ftmp = ftmp;
+        let first = self.next_k;
+        while self.next_sample_time() < t1 - eps {
             self.next_k += 1;
+        }
+        let end = self.next_k;
+        if first == end {
+            return Ok(());
+        }
+        self.last_t = self.next_sample_time_of(end - 1);
+        match &mut self.samples {
+            Samples::Here(s) => s.inside(m, lay, hist, first..end, t0, y0, f0, t1, y1, f1),
+            Samples::Aside(aside) => {
+                // the buffers of a job done, else new ones
+                let job = match aside.spare() {
+                    Some(Job::Inside { y0: mut a, f0: mut b, y1: mut c, f1: mut d, hist: mut g, .. }) => {
+                        a.copy_from_slice(y0);
+                        b.copy_from_slice(f0);
+                        c.copy_from_slice(y1);
+                        d.copy_from_slice(f1);
+                        g.copy_from(hist);
+                        Job::Inside { first, end, t0, t1, y0: a, f0: b, y1: c, f1: d, hist: g }
+                    }
+                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), hist: hist.clone() },
+                };
+                aside.push(job);
+                Ok(())
+            }
         }
     }
 
@@ -315,7 +513,7 @@ impl Recorder {
     /// sample that falls on the step end.
     pub fn sample_at_step_end(&mut self, m: &Model, lay: &Layout, t: f64, y: &[f64], sc: &Scratch) {
         self.track_peaks(lay, sc);
-        let e = self.energies(m, lay, y, sc);
+        let e = energies(m, lay, self.e0, y, sc);
         self.max_balance = self.max_balance.max(e[5].abs());
         let eps = 1e-12 * t.abs().max(1.0);
         let at_end = reached_end(t, self.t_end);
@@ -329,7 +527,8 @@ impl Recorder {
             None => self.record(m, lay, t, y, sc),
             Some(_) => {
                 let ts = self.next_sample_time();
-                if (ts - t).abs() <= eps || (at_end && self.out.time.last().map_or(true, |&l| l < t - eps)) {
+                // and the final state, unless it is a sample already
+                if (ts - t).abs() <= eps || (at_end && self.last_t < t - eps) {
                     self.record(m, lay, t, y, sc);
                     self.next_k += 1;
                 }
@@ -340,38 +539,44 @@ impl Recorder {
     /// Peaks over every committed state, also those a massless chain leaves at once (the
     /// trigger force of a tube before it settles on its plateau).
     pub fn track_peaks(&mut self, lay: &Layout, sc: &Scratch) {
-        for (l, s) in sc.leaves.iter().enumerate() {
-            self.peak_elem_force[l] = self.peak_elem_force[l].max(s.f);
-            self.max_elem_defl[l] = self.max_elem_defl[l].max(s.d);
-        }
-        for i in 0..sc.iface_force.len() {
-            self.peak_iface_force[i] = self.peak_iface_force[i].max(sc.iface_force[i]);
-            self.max_iface_defl[i] = self.max_iface_defl[i].max(sc.iface_defl[i]);
-        }
-        for j in 0..lay.n_cars {
-            self.peak_accel[j] = self.peak_accel[j].max(sc.car_accel[j].abs());
-        }
+        self.peaks.track(lay, sc);
     }
 
     /// Peaks of the interfaces `ifaces` and of their elements from `values`: for each
     /// interface its force and deflection, then the force and deflection of each of its
     /// elements (as [`crate::solver`]'s bracket of a switch holds them; empty: none).
     pub fn track_bracket_peaks(&mut self, m: &Model, ifaces: &[usize], values: &[f64]) {
+        let p = &mut self.peaks;
         let mut at = values.iter();
         for &i in ifaces {
             let (Some(&f), Some(&d)) = (at.next(), at.next()) else { return };
-            self.peak_iface_force[i] = self.peak_iface_force[i].max(f);
-            self.max_iface_defl[i] = self.max_iface_defl[i].max(d);
+            p.iface_force[i] = p.iface_force[i].max(f);
+            p.iface_defl[i] = p.iface_defl[i].max(d);
             for &l in &m.interfaces[i].leaves {
                 if let (Some(&f), Some(&d)) = (at.next(), at.next()) {
-                    self.peak_elem_force[l] = self.peak_elem_force[l].max(f);
-                    self.max_elem_defl[l] = self.max_elem_defl[l].max(d);
+                    p.elem_force[l] = p.elem_force[l].max(f);
+                    p.elem_defl[l] = p.elem_defl[l].max(d);
                 }
             }
         }
     }
 
-    pub fn finish(mut self, m: &Model, o: &Options, mut stats: SolverStats, events: Vec<Event>, hist: History) -> SimResult {
+    /// No more jobs for a sampler aside: it ends once it has done those sent.
+    pub fn stop_sending(&mut self) {
+        if let Samples::Aside(aside) = &mut self.samples {
+            aside.close();
+        }
+    }
+
+    /// The result, with the sampler `aside` if it ran on a thread of its own (else the one here).
+    pub fn finish(self, m: &Model, o: &Options, mut stats: SolverStats, events: Vec<Event>, hist: History, aside: Option<Sampler>) -> SimResult {
+        let mut sampler = match self.samples {
+            Samples::Here(s) => *s,
+            Samples::Aside(_) => aside.expect("the sampler that ran aside is given back"),
+        };
+        let mut peaks = self.peaks;
+        peaks.merge(&sampler.peaks);
+        stats.rhs_evaluations += sampler.rhs_evals;
         stats.method = match o.method {
             Method::Rk4 => "rk4".into(),
             Method::Dopri5 => "dopri5".into(),
@@ -383,14 +588,14 @@ impl Recorder {
                 stats.atol = Some(o.atol);
             }
         }
-        let last = self.out.time.len() - 1;
+        let last = sampler.rows.time.len() - 1;
         let ns = m.leaves.len();
         let row = |v: &Vec<f64>, k: usize, w: usize| v[last * w + k];
         let mut by_kind: BTreeMap<String, f64> = BTreeMap::new();
         let mut elements = Vec::new();
         for (l, leaf) in m.leaves.iter().enumerate() {
             let s = &hist.leaves[l];
-            let work = row(&self.out.elem_work, l, ns);
+            let work = row(&sampler.rows.elem_work, l, ns);
             let stored = leaf.element.stored_energy(s);
             *by_kind.entry(leaf.kind.to_string()).or_default() += work;
             let cap = leaf.element.capacity();
@@ -399,9 +604,9 @@ impl Recorder {
                 interface: m.interfaces[leaf.interface].name.clone(),
                 kind: leaf.kind.into(),
                 category: leaf.category,
-                max_deflection_m: s.max_d.max(self.max_elem_defl[l]),
+                max_deflection_m: s.max_d.max(peaks.elem_defl[l]),
                 capacity_m: cap,
-                peak_force_n: self.peak_elem_force[l],
+                peak_force_n: peaks.elem_force[l],
                 work_j: work,
                 stored_j: stored,
                 dissipated_j: work - stored,
@@ -418,9 +623,9 @@ impl Recorder {
                 name: f.name.clone(),
                 rear: car_name(f.rear),
                 front: car_name(f.front),
-                peak_force_n: self.peak_iface_force[i],
-                max_deflection_m: self.max_iface_defl[i],
-                work_j: f.leaves.iter().map(|&l| row(&self.out.elem_work, l, ns)).sum(),
+                peak_force_n: peaks.iface_force[i],
+                max_deflection_m: peaks.iface_defl[i],
+                work_j: f.leaves.iter().map(|&l| row(&sampler.rows.elem_work, l, ns)).sum(),
             })
             .collect();
         let nc = m.cars.len();
@@ -431,12 +636,12 @@ impl Recorder {
             .map(|(j, c)| CarSummary {
                 name: c.name.clone(),
                 train: c.train.clone(),
-                peak_acceleration_mps2: self.peak_accel[j],
-                final_speed_mps: row(&self.out.car_v, j, nc),
-                final_displacement_m: row(&self.out.car_u, j, nc),
+                peak_acceleration_mps2: peaks.accel[j],
+                final_speed_mps: row(&sampler.rows.car_v, j, nc),
+                final_displacement_m: row(&sampler.rows.car_u, j, nc),
             })
             .collect();
-        let o_ = &self.out;
+        let o_ = &sampler.rows;
         let summary = Summary {
             initial_energy_j: self.e0,
             final_kinetic_j: o_.e_kinetic[last],
@@ -451,13 +656,13 @@ impl Recorder {
             interfaces,
             cars,
         };
-        self.out.stats = stats;
-        self.out.events = events;
-        self.out.summary = Some(summary);
+        sampler.rows.stats = stats;
+        sampler.rows.events = events;
+        sampler.rows.summary = Some(summary);
         if self.series {
-            self.out
+            sampler.rows
         } else {
-            self.out.without_series()
+            sampler.rows.without_series()
         }
     }
 }

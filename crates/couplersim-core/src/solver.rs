@@ -18,9 +18,10 @@
 use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
-use crate::result::{reached_end, Event, Recorder, SimResult, SolverStats};
+use crate::result::{reached_end, Aside, Event, Job, Recorder, Sampler, Samples, SimResult, SolverStats};
 use crate::system::{regimes_moved, rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
+use std::sync::mpsc;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -662,25 +663,74 @@ fn describe(m: &Model, lay: &Layout, i: usize) -> String {
 }
 
 /// Simulate the compiled model. `progress(t)` is called now and then with the simulated time;
-/// returning false cancels the run.
+/// returning false cancels the run. On a machine of more than one core, the output samples
+/// inside the steps are evaluated on a thread of their own while the steps go on: the same
+/// result as [`simulate_with`] bit for bit, in about the time of a run without series.
 pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
-    simulate_with(m, o, true, progress)
+    let aside = o.output_dt.is_some() && crate::batch::default_threads() > 1;
+    run(m, o, true, aside, progress)
 }
 
-/// [`simulate`], with `series = false` keeping only the summary, statistics and events (no
-/// time series, as [`SimResult::without_series`]): the output samples inside the steps are
-/// then not evaluated at all, which saves a third of the heavy collision's cost at a 1 ms
-/// grid. The run itself (steps, energies, final state, events) is the same bit for bit. The
-/// peaks (forces, accelerations, deflections) are then those of the committed states and of
-/// the states at each located switch and free turn: a force that peaks at a switch or a turn
-/// (a buffer's reversal, a tube's trigger) comes out the same, one that peaks inside a step
-/// can come out lower (a spring contact or a damper at its highest speed; on the heavy
+/// [`simulate`] on one thread, with `series = false` keeping only the summary, statistics and
+/// events (no time series, as [`SimResult::without_series`]): the output samples inside the
+/// steps are then not evaluated at all, which saves a third of the heavy collision's cost at
+/// a 1 ms grid. The run itself (steps, energies, final state, events) is the same bit for bit.
+/// The peaks (forces, accelerations, deflections) are then those of the committed states and
+/// of the states at each located switch and free turn: a force that peaks at a switch or a
+/// turn (a buffer's reversal, a tube's trigger) comes out the same, one that peaks inside a
+/// step can come out lower (a spring contact or a damper at its highest speed; on the heavy
 /// collision at rtol 1e-3 every peak comes out as with the samples). `max_abs_balance_error`
 /// is then over the committed states.
 pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
+    run(m, o, series, false, progress)
+}
+
+/// Batches of jobs a sampler aside may have waiting before the steps wait for it.
+const BATCHES_QUEUED: usize = 8;
+
+/// A run, with the samples evaluated `aside` on a thread of their own (see [`Sampler`]) or here.
+fn run(m: &Model, o: &Options, series: bool, aside: bool, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
     o.validate()?;
     let start = std::time::Instant::now();
     let lay = Layout::of(m);
+    let e0 = m.initial_energy();
+    if !aside {
+        let here = Samples::Here(Box::new(Sampler::new(m, &lay, o, e0, series)));
+        let mut rec = Recorder::new(m, o, e0, series, here);
+        let (mut stats, events, hist) = integrate(m, o, &lay, e0, &mut rec, progress)?;
+        stats.wall_time_s = start.elapsed().as_secs_f64();
+        return Ok(rec.finish(m, o, stats, events, hist, None));
+    }
+    std::thread::scope(|scope| {
+        let (jobs, inbox) = mpsc::sync_channel::<Vec<Job>>(BATCHES_QUEUED);
+        let (done, spent) = mpsc::channel();
+        let lay = &lay;
+        let worker = scope.spawn(move || {
+            let mut sampler = Sampler::new(m, lay, o, e0, true);
+            for batch in inbox {
+                batch.iter().for_each(|job| sampler.run(m, lay, job));
+                let _ = done.send(batch);
+            }
+            sampler
+        });
+        let mut rec = Recorder::new(m, o, e0, true, Samples::Aside(Aside::new(jobs, spent)));
+        let outcome = integrate(m, o, lay, e0, &mut rec, progress);
+        rec.stop_sending();
+        let mut sampler = worker.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        // a sample that failed came before anything the steps did after it
+        if let Some(e) = sampler.take_error() {
+            return Err(e);
+        }
+        let (mut stats, events, hist) = outcome?;
+        stats.wall_time_s = start.elapsed().as_secs_f64();
+        Ok(rec.finish(m, o, stats, events, hist, Some(sampler)))
+    })
+}
+
+/// The step loop of a run from its initial state to t_end, recording into `rec`: the solver's
+/// counters, the events and the final history.
+fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, progress: &mut dyn FnMut(f64) -> bool) -> Result<(SolverStats, Vec<Event>, History)> {
+    let lay = *lay;
     let n = lay.len;
     let mut y = vec![0.0; n];
     for (j, c) in m.cars.iter().enumerate() {
@@ -694,7 +744,6 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
             hist.modes[j] = Mode::Slip(if c.v0 > 0.0 { 1 } else { -1 });
         }
     }
-    let e0 = m.initial_energy();
     let e_scale = e0.max(1.0);
     let mut st = Stepper {
         k: vec![vec![0.0; n]; 7],
@@ -719,7 +768,6 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
     rhs(m, &lay, &hist, 0.0, &y, &mut f0, &mut st.end)?;
     st.rhs_evals += 1;
     hist.take(m, &st.end);
-    let mut rec = Recorder::new(m, &lay, o, e0, series);
     rec.record(m, &lay, 0.0, &y, &st.end);
 
     let mut stats = SolverStats::default();
@@ -837,7 +885,7 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
         }
         // ---- accept: output samples inside the step (they see the old history)
         let t_new = t + hs;
-        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, &mut st.stage)?;
+        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new)?;
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
         let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, Some(0.0)));
@@ -877,14 +925,66 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
         }
     }
     progress(t);
-    stats.rhs_evaluations = st.rhs_evals + rec.rhs_evals;
-    stats.wall_time_s = start.elapsed().as_secs_f64();
-    Ok(rec.finish(m, o, stats, events, hist))
+    stats.rhs_evaluations = st.rhs_evals;
+    Ok((stats, events, hist))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Five cars with rubber buffers and deformation tubes into five standing braked ones.
+    fn five_into_five() -> Model {
+        use crate::element::{Category, ElementKind};
+        use crate::model::{CarSpec, ElementSpec, FrictionSpec, InterfaceSpec, ModelSpec, NodeSpec};
+        let el = |name: &str, model: ElementKind| NodeSpec::Element(ElementSpec { name: name.into(), category: Category::Coupler, model });
+        let rubber = |name: &str| {
+            let deflection = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
+            let loading = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
+            let unloading = loading.iter().map(|f| 0.3 * f).collect();
+            el(name, ElementKind::RubberBuffer { deflection, loading, unloading, k_eq: 2e8, k_solid: 5e9, k_tension: 5e8 })
+        };
+        let tube = || el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 900e3, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![800e3, 800e3] });
+        let car = |name: String, v: f64, braked: bool| CarSpec { train: name[..1].into(), name, mass: 45_000.0, velocity: v, braked, friction: braked.then(|| "brake".into()) };
+        let mut cars: Vec<CarSpec> = (0..5).map(|i| car(format!("A{i}"), 15.0 / 3.6, false)).collect();
+        cars.extend((0..5).map(|i| car(format!("B{i}"), 0.0, true)));
+        let iface = |rear: String, front: String, assembly: NodeSpec| InterfaceSpec { name: format!("{rear}-{front}"), rear, front, assembly };
+        let mut interfaces = Vec::new();
+        for t in ["A", "B"] {
+            interfaces.extend((0..4).map(|i| iface(format!("{t}{i}"), format!("{t}{}", i + 1), NodeSpec::Series(vec![rubber("rubber"), tube()]))));
+        }
+        interfaces.push(iface("A4".into(), "B0".into(), NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k: 5e9 }), rubber("rubber_a"), rubber("rubber_b")])));
+        let friction = [("brake".to_string(), FrictionSpec { speed: vec![0.0, 100.0], mu: vec![0.15, 0.15], static_mu: None })].into();
+        Model::compile(&ModelSpec { name: "5+5".into(), gravity: 9.81, cars, friction, interfaces }).unwrap()
+    }
+
+    /// The samples evaluated on a thread of their own while the steps go on give the run of
+    /// one thread bit for bit (series, peaks, summary, counters), with either solver; a run
+    /// cancelled part way ends with the sampler joined.
+    #[test]
+    fn samples_evaluated_aside_are_those_of_one_thread_bit_for_bit() {
+        let m = five_into_five();
+        let rk4 = Options { method: Method::Rk4, dt: 3e-4, t_end: 1.5, ..Default::default() };
+        let dopri = Options { rtol: 1e-4, atol: 1e-7, t_end: 1.5, ..Default::default() };
+        for o in [rk4, dopri] {
+            let [mut one, mut aside] = [false, true].map(|aside| run(&m, &o, true, aside, &mut |_| true).unwrap());
+            assert!(one.n_samples() == 1501 && one.events.len() > 10, "{} samples, {:?}", one.n_samples(), one.events);
+            let bits = |r: &SimResult| -> Vec<Vec<u64>> {
+                [&r.time, &r.car_u, &r.car_v, &r.car_a, &r.car_friction, &r.iface_force, &r.iface_defl, &r.elem_defl, &r.elem_force, &r.elem_branch, &r.elem_work, &r.elem_stored]
+                    .into_iter()
+                    .chain([&r.e_kinetic, &r.e_friction, &r.e_couplers, &r.e_car_bodies, &r.e_stored, &r.e_interfaces, &r.e_balance_error])
+                    .map(|v| v.iter().map(|x| x.to_bits()).collect())
+                    .collect()
+            };
+            assert!(bits(&one) == bits(&aside), "{:?}: series differ", o.method);
+            (one.stats.wall_time_s, aside.stats.wall_time_s) = (0.0, 0.0);
+            assert_eq!(one.stats, aside.stats);
+            assert_eq!(one.events, aside.events);
+            assert_eq!(one.summary, aside.summary);
+            let cancelled = run(&m, &o, true, true, &mut |t| t < 0.5);
+            assert!(matches!(cancelled, Err(SimError::Cancelled { time_s }) if time_s >= 0.5), "{cancelled:?}");
+        }
+    }
 
     /// One Dormand–Prince step of y' = y from y0 = 1: (y1, stages, k7).
     fn dp_step(h: f64) -> (f64, Vec<Vec<f64>>, f64) {

@@ -153,6 +153,19 @@ impl History {
         self.series.copy_from_slice(&end.series);
         self.modes.copy_from_slice(&end.modes);
     }
+
+    /// `*self = o.clone()` in the buffers `self` has (a sampler aside gets a history per step).
+    pub fn copy_from(&mut self, o: &History) {
+        let History { leaves, node_force, series, modes, prep, chains, kink_min_change, frozen_slack } = o;
+        self.leaves.clone_from(leaves);
+        self.node_force.clone_from(node_force);
+        self.series.clone_from(series);
+        self.modes.clone_from(modes);
+        self.prep.clone_from(prep);
+        self.chains.clone_from(chains);
+        self.kink_min_change = *kink_min_change;
+        self.frozen_slack = *frozen_slack;
+    }
 }
 
 /// Trial quantities written by one evaluation.
