@@ -54,6 +54,25 @@ def test_time_series_layout() -> None:
     assert r2.n_samples == r2.summary["solver"]["steps"] + 1
 
 
+def test_series_come_without_a_copy_read_only_and_pickle_as_bytes() -> None:
+    import pickle
+
+    r = cs.simulate(wall_model(), t_end=0.05, output_dt=1e-3)
+    raw = r._raw["car_v"]
+    view = memoryview(raw)
+    assert view.readonly and view.nbytes == len(raw) == 51 * 8
+    v = r.array("car_v")
+    # the array reads the core's memory: no copy, and it cannot be written
+    assert not v.flags.writeable and not v.flags.owndata
+    with pytest.raises(ValueError, match="read-only"):
+        v[0, 0] = 1.0
+    back = pickle.loads(pickle.dumps(raw))
+    assert isinstance(back, bytes) and np.array_equal(np.frombuffer(back, dtype="<f8"), v.ravel())
+    again = pickle.loads(pickle.dumps(r))
+    assert np.array_equal(again.array("elem_force"), r.array("elem_force"))
+    assert again.summary == r.summary
+
+
 def test_dataframe_columns(example_result: cs.Result) -> None:
     r = example_result
     cars = ["A1", "A2", "A3", "B1", "B2", "B3"]

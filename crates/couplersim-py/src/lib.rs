@@ -1,5 +1,6 @@
 //! Thin PyO3 binding of `couplersim-core`. It only converts: JSON text in (the serde form of
-//! `ModelSpec` and `Options`), a dict of flat little-endian `f64` buffers and JSON texts out.
+//! `ModelSpec` and `Options`), a dict of flat little-endian `f64` buffers (handed over without a
+//! copy, [`F64Series`]) and JSON texts out.
 //! The typed Python package `couplersim` builds on this module; users do not import it.
 //!
 //! All core errors become Python exceptions in one place, [`to_pyerr`].
@@ -93,54 +94,105 @@ fn internal(p: Box<dyn std::any::Any + Send>) -> PyErr {
     CouplerSimError::new_err(format!("internal error: {} (please report this with the model file)", panic_message(p)))
 }
 
-/// Write `v` as little-endian f64 into `buf` (8 bytes each).
-fn write_f64_le(v: &[f64], buf: &mut [u8]) {
-    for (b, x) in buf.chunks_exact_mut(8).zip(v) {
-        b.copy_from_slice(&x.to_le_bytes());
+/// A series of the core, handed to Python without a copy: a read-only buffer of its values as
+/// little-endian f64 bytes (what `numpy.frombuffer(s, dtype="<f8")` reads). It pickles as bytes.
+#[pyclass(frozen, module = "couplersim._core")]
+struct F64Series {
+    values: Vec<f64>,
+}
+
+/// The values of `v` with the bytes of each in little-endian order, in place (nothing to do on
+/// a little-endian machine).
+fn into_le(mut v: Vec<f64>) -> Vec<f64> {
+    if cfg!(target_endian = "big") {
+        v.iter_mut().for_each(|x| *x = f64::from_bits(x.to_bits().to_le()));
+    }
+    v
+}
+
+impl F64Series {
+    fn new(values: Vec<f64>) -> F64Series {
+        F64Series { values: into_le(values) }
+    }
+
+    fn bytes(&self) -> &[u8] {
+        // SAFETY: any 8 bytes are valid u8s; the slice borrows the values' memory
+        unsafe { std::slice::from_raw_parts(self.values.as_ptr().cast::<u8>(), self.values.len() * 8) }
     }
 }
 
-/// A series as little-endian f64 bytes, written straight into the Python object.
-fn f64_bytes<'py>(py: Python<'py>, v: &[f64]) -> PyResult<Bound<'py, PyBytes>> {
-    PyBytes::new_with(py, v.len() * 8, |buf| {
-        write_f64_le(v, buf);
+#[pymethods]
+impl F64Series {
+    /// The buffer protocol, read-only, one-dimensional bytes.
+    unsafe fn __getbuffer__(slf: Bound<'_, Self>, view: *mut pyo3::ffi::Py_buffer, flags: std::os::raw::c_int) -> PyResult<()> {
+        use pyo3::ffi;
+        if view.is_null() {
+            return Err(pyo3::exceptions::PyBufferError::new_err("the buffer view is null"));
+        }
+        if flags & ffi::PyBUF_WRITABLE == ffi::PyBUF_WRITABLE {
+            return Err(pyo3::exceptions::PyBufferError::new_err("a result series is read-only"));
+        }
+        let data = slf.get().bytes();
+        (*view).buf = data.as_ptr() as *mut std::os::raw::c_void;
+        (*view).len = data.len() as isize;
+        (*view).readonly = 1;
+        (*view).itemsize = 1;
+        (*view).format = if flags & ffi::PyBUF_FORMAT == ffi::PyBUF_FORMAT { c"B".as_ptr() as *mut std::os::raw::c_char } else { std::ptr::null_mut() };
+        (*view).ndim = 1;
+        (*view).shape = if flags & ffi::PyBUF_ND == ffi::PyBUF_ND { &mut (*view).len } else { std::ptr::null_mut() };
+        (*view).strides = if flags & ffi::PyBUF_STRIDES == ffi::PyBUF_STRIDES { &mut (*view).itemsize } else { std::ptr::null_mut() };
+        (*view).suboffsets = std::ptr::null_mut();
+        (*view).internal = std::ptr::null_mut();
+        // the view keeps the series alive
+        (*view).obj = slf.into_any().into_ptr();
         Ok(())
-    })
+    }
+
+    unsafe fn __releasebuffer__(&self, _view: *mut pyo3::ffi::Py_buffer) {}
+
+    fn __len__(&self) -> usize {
+        self.values.len() * 8
+    }
+
+    /// Pickled as the bytes it holds.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        Ok((py.get_type::<PyBytes>().into_any(), (PyBytes::new(py, self.bytes()),)))
+    }
 }
 
-fn result_to_dict<'py>(py: Python<'py>, r: &SimResult) -> PyResult<Bound<'py, PyDict>> {
+fn result_to_dict(py: Python<'_>, r: SimResult) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("time", f64_bytes(py, &r.time)?)?;
     d.set_item("car_names", &r.car_names)?;
     d.set_item("iface_names", &r.iface_names)?;
     d.set_item("elem_names", &r.elem_names)?;
-    let fields: [(&str, &Vec<f64>); 18] = [
-        ("car_u", &r.car_u),
-        ("car_v", &r.car_v),
-        ("car_a", &r.car_a),
-        ("car_friction", &r.car_friction),
-        ("iface_force", &r.iface_force),
-        ("iface_defl", &r.iface_defl),
-        ("elem_defl", &r.elem_defl),
-        ("elem_force", &r.elem_force),
-        ("elem_branch", &r.elem_branch),
-        ("elem_work", &r.elem_work),
-        ("elem_stored", &r.elem_stored),
-        ("e_kinetic", &r.e_kinetic),
-        ("e_friction", &r.e_friction),
-        ("e_couplers", &r.e_couplers),
-        ("e_car_bodies", &r.e_car_bodies),
-        ("e_stored", &r.e_stored),
-        ("e_interfaces", &r.e_interfaces),
-        ("e_balance_error", &r.e_balance_error),
-    ];
-    for (k, v) in fields {
-        d.set_item(k, f64_bytes(py, v)?)?;
-    }
     let js = |e: serde_json::Error| CouplerSimError::new_err(format!("internal error: cannot serialise the result: {e}"));
     d.set_item("summary_json", serde_json::to_string(&r.summary).map_err(js)?)?;
     d.set_item("stats_json", serde_json::to_string(&r.stats).map_err(js)?)?;
     d.set_item("events_json", serde_json::to_string(&r.events).map_err(js)?)?;
+    let fields: [(&str, Vec<f64>); 19] = [
+        ("time", r.time),
+        ("car_u", r.car_u),
+        ("car_v", r.car_v),
+        ("car_a", r.car_a),
+        ("car_friction", r.car_friction),
+        ("iface_force", r.iface_force),
+        ("iface_defl", r.iface_defl),
+        ("elem_defl", r.elem_defl),
+        ("elem_force", r.elem_force),
+        ("elem_branch", r.elem_branch),
+        ("elem_work", r.elem_work),
+        ("elem_stored", r.elem_stored),
+        ("e_kinetic", r.e_kinetic),
+        ("e_friction", r.e_friction),
+        ("e_couplers", r.e_couplers),
+        ("e_car_bodies", r.e_car_bodies),
+        ("e_stored", r.e_stored),
+        ("e_interfaces", r.e_interfaces),
+        ("e_balance_error", r.e_balance_error),
+    ];
+    for (k, v) in fields {
+        d.set_item(k, Py::new(py, F64Series::new(v))?)?;
+    }
     Ok(d)
 }
 
@@ -189,7 +241,7 @@ fn simulate_json<'py>(py: Python<'py>, model_json: &str, options_json: &str, pro
             Some(cb_err) => cb_err,
             None => to_pyerr(e),
         }),
-        Ok(Ok(r)) => result_to_dict(py, &r),
+        Ok(Ok(r)) => result_to_dict(py, r),
     }
 }
 
@@ -257,7 +309,7 @@ fn simulate_many_json<'py>(py: Python<'py>, models_json: Vec<String>, options_js
             Err(e) => error_entry(py, e)?,
             Ok(_) => match results.next().expect("one result per parsed model") {
                 Err(e) => error_entry(py, e)?,
-                Ok(r) if full => result_to_dict(py, &r)?,
+                Ok(r) if full => result_to_dict(py, r)?,
                 Ok(r) => {
                     let d = PyDict::new(py);
                     let js = |e: serde_json::Error| CouplerSimError::new_err(format!("internal error: cannot serialise the result: {e}"));
@@ -322,6 +374,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(canonical_model_json, m)?)?;
     m.add_function(wrap_pyfunction!(schema_version, m)?)?;
     m.add_function(wrap_pyfunction!(branch_names, m)?)?;
+    m.add_class::<F64Series>()?;
     Ok(())
 }
 
@@ -360,8 +413,9 @@ mod tests {
 
     #[test]
     fn buffers_are_little_endian_f64() {
-        let mut b = [0u8; 16];
-        write_f64_le(&[1.0, -2.5], &mut b);
+        let s = F64Series::new(vec![1.0, -2.5]);
+        let b = s.bytes();
+        assert_eq!(b.len(), 16);
         assert_eq!(f64::from_le_bytes(b[..8].try_into().unwrap()), 1.0);
         assert_eq!(f64::from_le_bytes(b[8..16].try_into().unwrap()), -2.5);
     }
