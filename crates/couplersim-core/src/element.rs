@@ -260,6 +260,7 @@ pub enum Element {
 
 #[derive(Debug, Clone)]
 pub struct Rubber {
+    /// the loading and unloading curves, on the same grid of deflections
     pub load: Table,
     pub unload: Table,
     pub k_eq: f64,
@@ -1218,9 +1219,11 @@ impl Rubber {
             let (mut a, mut ga) = (ad, g(ad));
             let mut hs = if ga >= 0.0 { ad } else { f64::INFINITY };
             if hs.is_infinite() {
+                // at the knots, the curve's own values (both curves are on the grid xs)
+                let ys = self.load.ys();
                 let start = xs.partition_point(|&x| x <= ad);
-                for &b in &xs[start..] {
-                    let gb = g(b);
+                for (&b, &yb) in xs[start..].iter().zip(&ys[start..]) {
+                    let gb = self.neutral(b, ad, af) - yb;
                     if gb >= 0.0 {
                         hs = a + ga / (ga - gb) * (b - a);
                         break;
@@ -1235,9 +1238,10 @@ impl Rubber {
             let (mut a, mut ga) = (ad, g(ad));
             let mut hs = if ga <= 0.0 { ad } else { f64::NEG_INFINITY };
             if hs.is_infinite() {
+                let ys = self.unload.ys();
                 let end = xs.partition_point(|&x| x < ad);
-                for &b in xs[..end].iter().rev() {
-                    let gb = g(b);
+                for (&b, &yb) in xs[..end].iter().zip(&ys[..end]).rev() {
+                    let gb = self.neutral(b, ad, af) - yb;
                     if gb <= 0.0 {
                         hs = a + ga / (ga - gb) * (b - a);
                         break;
