@@ -343,6 +343,12 @@ impl Sampler {
     pub fn take_error(&mut self) -> Option<SimError> {
         self.error.take()
     }
+
+    /// Rows recorded so far.
+    #[cfg(test)]
+    pub fn rows(&self) -> usize {
+        self.rows.time.len()
+    }
 }
 
 /// Record the state y at t, evaluated in `sc`, as a row of the series in `o`.

@@ -864,6 +864,10 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
             // show there yet, the step is accepted as it is and the next one finds it at once.
             // A step that already ends there is kept.
             let end = (hi.at + width).min(hs);
+            if std::env::var("DEBUG_SW").is_ok() {
+                for (&l, s) in hit.leaves.iter().zip(&hi.leaves) { let c = &hist.leaves[l]; eprintln!("SW {} {}->{} dir {}->{} {}", m.leaves[l].kind, crate::element::branch::name(c.branch), crate::element::branch::name(s.branch), c.dir, s.dir, if from_interpolant {"interp"} else {"retake"}); }
+                for (j, _) in &hit.cars { eprintln!("SW car {:?}->{:?} retake", hist.modes[*j], j); }
+            }
             if end < hs {
                 if from_interpolant {
                     st.interpolate(end / hs, hs, &y, &f0, None);
@@ -984,6 +988,30 @@ mod tests {
             let cancelled = run(&m, &o, true, true, &mut |t| t < 0.5);
             assert!(matches!(cancelled, Err(SimError::Cancelled { time_s }) if time_s >= 0.5), "{cancelled:?}");
         }
+    }
+
+    /// A sample that fails on the sampler's own thread is kept for the run to report (on one
+    /// thread it would stop the run there), and the jobs after it are skipped.
+    #[test]
+    fn a_sample_that_fails_aside_is_kept_and_the_jobs_after_it_skipped() {
+        let m = five_into_five();
+        let o = Options::default();
+        let lay = Layout::of(&m);
+        let hist = History::initial(&m, f64::INFINITY, o.atol);
+        let mut sampler = Sampler::new(&m, &lay, &o, m.initial_energy(), true);
+        let rest = vec![0.0; lay.len];
+        // the samples at 1 and 2 ms inside a step from 0 to 2.5 ms
+        let job = |y0: &[f64]| Job::Inside { first: 1, end: 3, t0: 0.0, t1: 2.5e-3, y0: y0.to_vec(), f0: rest.clone(), y1: rest.clone(), f1: rest.clone(), hist: hist.clone() };
+        sampler.run(&m, &lay, &job(&rest));
+        assert_eq!(sampler.rows(), 2);
+        assert!(sampler.take_error().is_none());
+        let mut broken = rest.clone();
+        broken[lay.u] = f64::NAN;
+        sampler.run(&m, &lay, &job(&broken));
+        sampler.run(&m, &lay, &job(&rest));
+        assert_eq!(sampler.rows(), 2);
+        let e = sampler.take_error();
+        assert!(matches!(e, Some(SimError::NonFinite { .. } | SimError::NoConvergence { .. })), "{e:?}");
     }
 
     /// One Dormand–Prince step of y' = y from y0 = 1: (y1, stages, k7).
