@@ -7,7 +7,9 @@ use crate::solver::{Method, Options};
 use crate::system::{rhs, History, Layout, Scratch};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::sync::mpsc::{Receiver, SyncSender};
+use std::collections::VecDeque;
+use std::sync::mpsc::Receiver;
+use std::sync::{Arc, Condvar, Mutex};
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolverStats {
@@ -129,6 +131,38 @@ impl SimResult {
     pub fn summary(&self) -> &Summary {
         self.summary.as_ref().expect("a finished result has a summary")
     }
+    /// The time series, in the order of the fields.
+    pub fn series(&self) -> [&Vec<f64>; 19] {
+        [
+            &self.time, &self.car_u, &self.car_v, &self.car_a, &self.car_friction, &self.iface_force, &self.iface_defl, &self.elem_defl, &self.elem_force, &self.elem_branch,
+            &self.elem_work, &self.elem_stored, &self.e_kinetic, &self.e_friction, &self.e_couplers, &self.e_car_bodies, &self.e_stored, &self.e_interfaces, &self.e_balance_error,
+        ]
+    }
+
+    fn series_mut(&mut self) -> [&mut Vec<f64>; 19] {
+        [
+            &mut self.time,
+            &mut self.car_u,
+            &mut self.car_v,
+            &mut self.car_a,
+            &mut self.car_friction,
+            &mut self.iface_force,
+            &mut self.iface_defl,
+            &mut self.elem_defl,
+            &mut self.elem_force,
+            &mut self.elem_branch,
+            &mut self.elem_work,
+            &mut self.elem_stored,
+            &mut self.e_kinetic,
+            &mut self.e_friction,
+            &mut self.e_couplers,
+            &mut self.e_car_bodies,
+            &mut self.e_stored,
+            &mut self.e_interfaces,
+            &mut self.e_balance_error,
+        ]
+    }
+
     /// The result without its time series (names, statistics, events and summary kept): what a
     /// batch of many runs holds per run when only the summaries are wanted.
     pub fn without_series(self) -> SimResult {
@@ -344,6 +378,19 @@ impl Sampler {
         self.error.take()
     }
 
+    /// Take over the rows of `later`, which follow this one's, with its peaks, counts and
+    /// failure (this one's, being earlier, comes first).
+    pub fn append(&mut self, mut later: Sampler) {
+        for (a, b) in self.rows.series_mut().into_iter().zip(later.rows.series_mut()) {
+            a.append(b);
+        }
+        self.peaks.merge(&later.peaks);
+        self.rhs_evals += later.rhs_evals;
+        if self.error.is_none() {
+            self.error = later.error;
+        }
+    }
+
     /// Rows recorded so far.
     #[cfg(test)]
     pub fn rows(&self) -> usize {
@@ -387,11 +434,92 @@ pub(crate) enum Samples {
 /// Jobs sent to a sampler aside at once: waking its thread costs more than a sample.
 const JOBS_PER_BATCH: usize = 32;
 
+/// Batches that may wait for a sampler aside before the steps wait for it.
+const BATCHES_QUEUED: usize = 8;
+
+/// Batches of jobs on their way from the steps to a sampler aside. When the steps are done,
+/// the stepping thread takes the later half of what still waits and does it itself
+/// ([`Queue::close`]), so that the two finish together.
+pub(crate) struct Queue<T> {
+    state: Mutex<Waiting<T>>,
+    /// a batch has come, or the queue has closed
+    filled: Condvar,
+    /// a batch has been taken, or the sampler has gone
+    taken: Condvar,
+}
+
+struct Waiting<T> {
+    batches: VecDeque<T>,
+    closed: bool,
+    /// the sampler has stopped taking batches (it panicked: its join reports it)
+    gone: bool,
+}
+
+impl<T> Default for Queue<T> {
+    fn default() -> Self {
+        Queue { state: Mutex::new(Waiting { batches: VecDeque::new(), closed: false, gone: false }), filled: Condvar::new(), taken: Condvar::new() }
+    }
+}
+
+impl<T> Queue<T> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Waiting<T>> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Add a batch, waiting while [`BATCHES_QUEUED`] wait already.
+    fn put(&self, batch: T) {
+        let mut w = self.lock();
+        while w.batches.len() >= BATCHES_QUEUED && !w.gone {
+            w = self.taken.wait(w).unwrap_or_else(|e| e.into_inner());
+        }
+        if !w.gone {
+            w.batches.push_back(batch);
+            self.filled.notify_one();
+        }
+    }
+
+    /// The next batch for the sampler; None once the queue is closed and empty.
+    pub fn take(&self) -> Option<T> {
+        let mut w = self.lock();
+        loop {
+            if let Some(batch) = w.batches.pop_front() {
+                self.taken.notify_one();
+                return Some(batch);
+            }
+            if w.closed {
+                return None;
+            }
+            w = self.filled.wait(w).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// Close the queue: the sampler ends once it has done what it takes. Returns the later
+    /// half of the batches waiting, in order, for the stepping thread to do.
+    fn close(&self) -> Vec<T> {
+        let mut w = self.lock();
+        w.closed = true;
+        let keep = w.batches.len() - w.batches.len() / 2;
+        let later = w.batches.split_off(keep).into();
+        self.filled.notify_all();
+        later
+    }
+}
+
+/// Held by a sampler aside while it takes batches: should it unwind, the steps stop waiting
+/// for it.
+pub(crate) struct Taking<'a, T>(pub &'a Queue<T>);
+
+impl<T> Drop for Taking<'_, T> {
+    fn drop(&mut self) {
+        self.0.lock().gone = true;
+        self.0.taken.notify_all();
+    }
+}
+
 /// The way to a sampler on a thread of its own: jobs go out in batches, and come back done for
 /// their buffers to be used again.
 pub(crate) struct Aside {
-    /// None once the last batch has gone
-    jobs: Option<SyncSender<Vec<Job>>>,
+    queue: Arc<Queue<Vec<Job>>>,
     spent: Receiver<Vec<Job>>,
     batch: Vec<Job>,
     /// jobs done whose buffers are free
@@ -399,8 +527,8 @@ pub(crate) struct Aside {
 }
 
 impl Aside {
-    pub fn new(jobs: SyncSender<Vec<Job>>, spent: Receiver<Vec<Job>>) -> Aside {
-        Aside { jobs: Some(jobs), spent, batch: Vec::with_capacity(JOBS_PER_BATCH), pool: Vec::new() }
+    pub fn new(queue: Arc<Queue<Vec<Job>>>, spent: Receiver<Vec<Job>>) -> Aside {
+        Aside { queue, spent, batch: Vec::with_capacity(JOBS_PER_BATCH), pool: Vec::new() }
     }
 
     fn push(&mut self, job: Job) {
@@ -411,10 +539,8 @@ impl Aside {
     }
 
     fn flush(&mut self) {
-        if let (Some(jobs), false) = (&self.jobs, self.batch.is_empty()) {
-            let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(JOBS_PER_BATCH));
-            // a sampler that has gone (it panicked) is reported when it is joined
-            let _ = jobs.send(batch);
+        if !self.batch.is_empty() {
+            self.queue.put(std::mem::replace(&mut self.batch, Vec::with_capacity(JOBS_PER_BATCH)));
         }
     }
 
@@ -426,12 +552,6 @@ impl Aside {
             }
         }
         self.pool.pop()
-    }
-
-    /// Send what is left: the sampler ends once it has done it.
-    fn close(&mut self) {
-        self.flush();
-        self.jobs = None;
     }
 }
 
@@ -567,10 +687,15 @@ impl Recorder {
         }
     }
 
-    /// No more jobs for a sampler aside: it ends once it has done those sent.
-    pub fn stop_sending(&mut self) {
-        if let Samples::Aside(aside) = &mut self.samples {
-            aside.close();
+    /// No more jobs for a sampler aside: it ends once it has done what it takes. Returns the
+    /// batches left for this thread to do ([`Queue::close`]; none when the samples are here).
+    pub fn stop_sending(&mut self) -> Vec<Vec<Job>> {
+        match &mut self.samples {
+            Samples::Aside(aside) => {
+                aside.flush();
+                aside.queue.close()
+            }
+            Samples::Here(_) => Vec::new(),
         }
     }
 
@@ -670,5 +795,32 @@ impl Recorder {
         } else {
             sampler.rows.without_series()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sampler takes the batches in order; closing leaves it the earlier half of those
+    /// waiting and hands the later half, in order, to the stepping thread.
+    #[test]
+    fn a_closed_queue_splits_what_waits_in_order() {
+        let q = Queue::default();
+        (1..=5).for_each(|b| q.put(b));
+        assert_eq!(q.take(), Some(1));
+        assert_eq!(q.close(), vec![4, 5]);
+        assert_eq!((q.take(), q.take(), q.take()), (Some(2), Some(3), None));
+        assert!(q.close().is_empty());
+    }
+
+    /// Once the sampler has gone (it unwound), the steps no longer wait for room.
+    #[test]
+    fn a_full_queue_does_not_wait_for_a_sampler_that_has_gone() {
+        let q = Queue::default();
+        (0..BATCHES_QUEUED).for_each(|b| q.put(b));
+        drop(Taking(&q));
+        q.put(99);
+        assert_eq!(q.close().len(), BATCHES_QUEUED / 2);
     }
 }

@@ -18,10 +18,10 @@
 use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
-use crate::result::{reached_end, Aside, Event, Job, Recorder, Sampler, Samples, SimResult, SolverStats};
+use crate::result::{reached_end, Aside, Event, Job, Queue, Recorder, Sampler, Samples, SimResult, SolverStats, Taking};
 use crate::system::{regimes_moved, rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -685,9 +685,6 @@ pub fn simulate_with(m: &Model, o: &Options, series: bool, progress: &mut dyn Fn
     run(m, o, series, false, progress)
 }
 
-/// Batches of jobs a sampler aside may have waiting before the steps wait for it.
-const BATCHES_QUEUED: usize = 8;
-
 /// A run, with the samples evaluated `aside` on a thread of their own (see [`Sampler`]) or here.
 fn run(m: &Model, o: &Options, series: bool, aside: bool, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
     o.validate()?;
@@ -702,21 +699,28 @@ fn run(m: &Model, o: &Options, series: bool, aside: bool, progress: &mut dyn FnM
         return Ok(rec.finish(m, o, stats, events, hist, None));
     }
     std::thread::scope(|scope| {
-        let (jobs, inbox) = mpsc::sync_channel::<Vec<Job>>(BATCHES_QUEUED);
+        let queue: Arc<Queue<Vec<Job>>> = Arc::default();
         let (done, spent) = mpsc::channel();
         let lay = &lay;
+        let inbox = queue.clone();
         let worker = scope.spawn(move || {
+            let _taking = Taking(&inbox);
             let mut sampler = Sampler::new(m, lay, o, e0, true);
-            for batch in inbox {
+            while let Some(batch) = inbox.take() {
                 batch.iter().for_each(|job| sampler.run(m, lay, job));
                 let _ = done.send(batch);
             }
             sampler
         });
-        let mut rec = Recorder::new(m, o, e0, true, Samples::Aside(Aside::new(jobs, spent)));
+        let mut rec = Recorder::new(m, o, e0, true, Samples::Aside(Aside::new(queue, spent)));
         let outcome = integrate(m, o, lay, e0, &mut rec, progress);
-        rec.stop_sending();
+        // the later half of the samples still waiting is done here meanwhile
+        let mut later = Sampler::new(m, lay, o, e0, false);
+        for batch in rec.stop_sending() {
+            batch.iter().for_each(|job| later.run(m, lay, job));
+        }
         let mut sampler = worker.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+        sampler.append(later);
         // a sample that failed came before anything the steps did after it
         if let Some(e) = sampler.take_error() {
             return Err(e);
@@ -864,10 +868,6 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
             // show there yet, the step is accepted as it is and the next one finds it at once.
             // A step that already ends there is kept.
             let end = (hi.at + width).min(hs);
-            if std::env::var("DEBUG_SW").is_ok() {
-                for (&l, s) in hit.leaves.iter().zip(&hi.leaves) { let c = &hist.leaves[l]; eprintln!("SW {} {}->{} dir {}->{} {}", m.leaves[l].kind, crate::element::branch::name(c.branch), crate::element::branch::name(s.branch), c.dir, s.dir, if from_interpolant {"interp"} else {"retake"}); }
-                for (j, _) in &hit.cars { eprintln!("SW car {:?}->{:?} retake", hist.modes[*j], j); }
-            }
             if end < hs {
                 if from_interpolant {
                     st.interpolate(end / hs, hs, &y, &f0, None);
@@ -969,17 +969,13 @@ mod tests {
     fn samples_evaluated_aside_are_those_of_one_thread_bit_for_bit() {
         let m = five_into_five();
         let rk4 = Options { method: Method::Rk4, dt: 3e-4, t_end: 1.5, ..Default::default() };
-        let dopri = Options { rtol: 1e-4, atol: 1e-7, t_end: 1.5, ..Default::default() };
+        // samples every 0.1 ms: the sampler falls behind the long steps, and the stepping
+        // thread does the later half of what waits at the end
+        let dopri = Options { rtol: 1e-4, atol: 1e-7, t_end: 1.5, output_dt: Some(1e-4), ..Default::default() };
         for o in [rk4, dopri] {
             let [mut one, mut aside] = [false, true].map(|aside| run(&m, &o, true, aside, &mut |_| true).unwrap());
-            assert!(one.n_samples() == 1501 && one.events.len() > 10, "{} samples, {:?}", one.n_samples(), one.events);
-            let bits = |r: &SimResult| -> Vec<Vec<u64>> {
-                [&r.time, &r.car_u, &r.car_v, &r.car_a, &r.car_friction, &r.iface_force, &r.iface_defl, &r.elem_defl, &r.elem_force, &r.elem_branch, &r.elem_work, &r.elem_stored]
-                    .into_iter()
-                    .chain([&r.e_kinetic, &r.e_friction, &r.e_couplers, &r.e_car_bodies, &r.e_stored, &r.e_interfaces, &r.e_balance_error])
-                    .map(|v| v.iter().map(|x| x.to_bits()).collect())
-                    .collect()
-            };
+            assert!(one.n_samples() == (1.5 / o.output_dt.unwrap()).round() as usize + 1 && one.events.len() > 10, "{} samples, {:?}", one.n_samples(), one.events);
+            let bits = |r: &SimResult| -> Vec<Vec<u64>> { r.series().iter().map(|v| v.iter().map(|x| x.to_bits()).collect()).collect() };
             assert!(bits(&one) == bits(&aside), "{:?}: series differ", o.method);
             (one.stats.wall_time_s, aside.stats.wall_time_s) = (0.0, 0.0);
             assert_eq!(one.stats, aside.stats);
