@@ -113,6 +113,10 @@ pub struct History {
     pub prep: Vec<Prepared>,
     /// per node: its [`FrozenChain`], if it is one
     pub chains: Vec<Option<FrozenChain>>,
+    /// per leaf: the count of preparations, over all leaves, at its last one (copies compare
+    /// these instead of the constants, [`History::copy_from`])
+    prep_count: Vec<u64>,
+    preparations: u64,
     /// the kinks of the frozen laws and the slack of their ranges (m) (see
     /// [`crate::element::Element::prepare_frozen`])
     pub kink_min_change: f64,
@@ -128,6 +132,8 @@ impl History {
             frozen_slack,
             chains: (0..m.nodes.len()).map(|n| FrozenChain::of(m, &prep, frozen_slack, n)).collect(),
             prep,
+            prep_count: vec![0; m.leaves.len()],
+            preparations: 0,
             leaves,
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
@@ -137,15 +143,21 @@ impl History {
 
     /// Commit the trial states of an evaluation.
     pub fn take(&mut self, m: &Model, end: &Scratch) {
+        let before = self.preparations;
         for (l, leaf) in m.leaves.iter().enumerate() {
             // a state unchanged in what the constants depend on (bit for bit) keeps them
             if !leaf.element.same_preparation(&self.leaves[l], &end.leaves[l]) {
                 self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change, self.frozen_slack);
+                self.preparations += 1;
+                self.prep_count[l] = self.preparations;
             }
         }
+        // a chain is built from its members' constants: it changes with them only
         for (n, ch) in self.chains.iter_mut().enumerate() {
-            if matches!(m.nodes[n], Node::Series { .. }) {
-                *ch = FrozenChain::of(m, &self.prep, self.frozen_slack, n);
+            if let Node::Series { statics, .. } = &m.nodes[n] {
+                if statics.iter().any(|&k| matches!(m.nodes[k], Node::Leaf(l) if self.prep_count[l] > before)) {
+                    *ch = FrozenChain::of(m, &self.prep, self.frozen_slack, n);
+                }
             }
         }
         self.leaves.copy_from_slice(&end.leaves);
@@ -154,14 +166,22 @@ impl History {
         self.modes.copy_from_slice(&end.modes);
     }
 
-    /// `*self = o.clone()` in the buffers `self` has (a sampler aside gets a history per step).
+    /// `*self = o.clone()` in the buffers `self` has (a sampler aside gets a history per step),
+    /// for `self` an earlier copy of `o` or of the history it came from: the constants of a
+    /// leaf are copied only where they were prepared since.
     pub fn copy_from(&mut self, o: &History) {
-        let History { leaves, node_force, series, modes, prep, chains, kink_min_change, frozen_slack } = o;
+        let History { leaves, node_force, series, modes, prep, chains, prep_count, preparations, kink_min_change, frozen_slack } = o;
         self.leaves.clone_from(leaves);
         self.node_force.clone_from(node_force);
         self.series.clone_from(series);
         self.modes.clone_from(modes);
-        self.prep.clone_from(prep);
+        for (l, &count) in prep_count.iter().enumerate() {
+            if self.prep_count[l] != count {
+                self.prep[l] = prep[l];
+                self.prep_count[l] = count;
+            }
+        }
+        self.preparations = *preparations;
         self.chains.clone_from(chains);
         self.kink_min_change = *kink_min_change;
         self.frozen_slack = *frozen_slack;
