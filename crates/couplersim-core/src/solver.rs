@@ -178,6 +178,8 @@ struct Stepper {
     y_new: Vec<f64>,
     f_new: Vec<f64>,
     err: Vec<f64>,
+    /// the sum of a stage's increments
+    acc: Vec<f64>,
     stage: Scratch,
     end: Scratch,
     rhs_evals: u64,
@@ -224,13 +226,14 @@ impl Stepper {
             Method::Dopri5 => {
                 self.k[0].copy_from_slice(f0);
                 for s in 1..7 {
-                    for i in 0..n {
-                        let mut acc = 0.0;
-                        for (j, a) in A[s][..s].iter().enumerate() {
-                            acc += a * self.k[j][i];
-                        }
-                        self.ytmp[i] = y[i] + h * acc;
+                    // ytmp = y + h·Σ_j a_sj·k_j, summed over j in order for each component
+                    // (whole vectors at a time: no index checks in the innermost loop)
+                    let acc = &mut self.acc;
+                    acc.fill(0.0);
+                    for (a, k) in A[s][..s].iter().zip(&self.k) {
+                        acc.iter_mut().zip(k).for_each(|(x, kj)| *x += a * kj);
                     }
+                    self.ytmp.iter_mut().zip(y).zip(acc.iter()).for_each(|((t, yi), x)| *t = yi + h * x);
                     if s < 6 {
                         let (_, rest) = self.k.split_at_mut(s);
                         rhs_with(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage, false, self.freeze)?;
@@ -251,14 +254,15 @@ impl Stepper {
     fn error_norm(&mut self, lay: &Layout, o: &Options, e_scale: f64, y: &[f64], h: f64, frozen: bool) -> f64 {
         let n = y.len();
         let f_end = if frozen { &self.f_frozen } else { &self.f_new };
+        // err = h·Σ_s (b5_s − b4_s)·k_s, summed over s in order for each component
+        self.err.fill(0.0);
+        for (s, k) in self.k[..6].iter().enumerate() {
+            let c = B5[s] - B4[s];
+            self.err.iter_mut().zip(k).for_each(|(e, ks)| *e += c * ks);
+        }
         let mut sum = 0.0;
         for i in 0..n {
-            let mut e = 0.0;
-            for s in 0..6 {
-                e += (B5[s] - B4[s]) * self.k[s][i];
-            }
-            e += (B5[6] - B4[6]) * f_end[i];
-            e *= h;
+            let e = h * (self.err[i] + (B5[6] - B4[6]) * f_end[i]);
             self.err[i] = e;
             let scale = if i < lay.w_rate {
                 o.atol + o.rtol * y[i].abs().max(self.y_new[i].abs())
@@ -755,6 +759,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         y_new: vec![0.0; n],
         f_new: vec![0.0; n],
         err: vec![0.0; n],
+        acc: vec![0.0; n],
         stage: Scratch::new(m),
         end: Scratch::new(m),
         rhs_evals: 0,
