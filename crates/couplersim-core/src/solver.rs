@@ -204,20 +204,15 @@ impl Stepper {
         match o.method {
             Method::Rk4 => {
                 let half = 0.5 * h;
-                for i in 0..n {
-                    self.ytmp[i] = y[i] + half * f0[i];
-                }
+                axpy(&mut self.ytmp, y, half, f0);
                 rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[1], &mut self.stage, false, self.freeze)?;
-                for i in 0..n {
-                    self.ytmp[i] = y[i] + half * self.k[1][i];
-                }
+                axpy(&mut self.ytmp, y, half, &self.k[1]);
                 rhs_with(m, lay, hist, t + half, &self.ytmp, &mut self.k[2], &mut self.stage, false, self.freeze)?;
-                for i in 0..n {
-                    self.ytmp[i] = y[i] + h * self.k[2][i];
-                }
+                axpy(&mut self.ytmp, y, h, &self.k[2]);
                 rhs_with(m, lay, hist, t + h, &self.ytmp, &mut self.k[3], &mut self.stage, false, self.freeze)?;
-                for i in 0..n {
-                    self.y_new[i] = y[i] + h / 6.0 * (f0[i] + 2.0 * self.k[1][i] + 2.0 * self.k[2][i] + self.k[3][i]);
+                let (k1, k2, k3) = (&self.k[1][..n], &self.k[2][..n], &self.k[3][..n]);
+                for (i, out) in self.y_new[..n].iter_mut().enumerate() {
+                    *out = y[i] + h / 6.0 * (f0[i] + 2.0 * k1[i] + 2.0 * k2[i] + k3[i]);
                 }
                 rhs(m, lay, hist, t + h, &self.y_new, &mut self.f_new, &mut self.end)?;
                 self.rhs_evals += 4;
@@ -233,7 +228,7 @@ impl Stepper {
                     for (a, k) in A[s][..s].iter().zip(&self.k) {
                         acc.iter_mut().zip(k).for_each(|(x, kj)| *x += a * kj);
                     }
-                    self.ytmp.iter_mut().zip(y).zip(acc.iter()).for_each(|((t, yi), x)| *t = yi + h * x);
+                    axpy(&mut self.ytmp, y, h, acc);
                     if s < 6 {
                         let (_, rest) = self.k.split_at_mut(s);
                         rhs_with(m, lay, hist, t + C[s] * h, &self.ytmp, &mut rest[0], &mut self.stage, false, self.freeze)?;
@@ -303,6 +298,12 @@ impl Stepper {
             None => (0..y.len()).for_each(|i| self.ytmp[i] = one(i)),
         }
     }
+}
+
+/// out = y + a·x, component by component.
+#[inline]
+fn axpy(out: &mut [f64], y: &[f64], a: f64, x: &[f64]) {
+    out.iter_mut().zip(y).zip(x).for_each(|((o, yi), xi)| *o = yi + a * xi);
 }
 
 /// Component i at θ ∈ [0, 1] of the Dormand–Prince continuous extension of a step of size h
