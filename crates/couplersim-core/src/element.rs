@@ -573,19 +573,10 @@ impl Element {
             p.freezable = true;
         }
         if let Element::Rubber(r) = self {
-            let (lo, hi) = r.frozen_range(c, &p, min_change);
+            let ((lo, hi), piece, freezable) = r.frozen_law(c, &p, min_change);
             p.frozen_range = (lo - slack, hi + slack);
-            p.freezable = match r.frozen_curve(c) {
-                Some(FrozenRubber::Curve(curve)) => {
-                    let (lo, hi) = r.frozen_piece(curve, c, min_change);
-                    p.piece = (lo as u32, hi as u32);
-                    // a flat stretch (a force held over a range of deflection) has no inverse
-                    // to continue: such a piece keeps the ordinary law
-                    (lo..hi).all(|i| curve.seg_slope(i) > 0.0)
-                }
-                Some(FrozenRubber::Line { .. }) => true,
-                None => false,
-            };
+            p.piece = piece;
+            p.freezable = freezable;
         }
         p
     }
@@ -1296,30 +1287,35 @@ impl Rubber {
         }
     }
 
-    /// The deflections over which [`Rubber::frozen_force`] equals the trial law from `c` (with
-    /// `k_c` its [`Element::prepare`]): on a curve, from the committed point along the curve's
-    /// direction to the end of its piece (turning back leaves the curve for the neutral line);
-    /// on the neutral line, between the curves it meets; against the solid block or in
-    /// tension, that side of the stroke's end. Empty (NaN) for a state without a frozen law.
-    fn frozen_range(&self, c: &LeafState, k_c: &Prepared, min_change: f64) -> (f64, f64) {
+    /// The frozen law of the committed regime of `c` (with `k_c` its [`Element::prepare`]):
+    /// the deflections over which [`Rubber::frozen_force`] equals the trial law from `c`, the
+    /// piece of curve it follows (indices of [`Rubber::frozen_piece`]; (0, 0) on a line) and
+    /// whether it has one to continue. The range: on a curve, from the committed point along
+    /// the curve's direction to the end of its piece (turning back leaves the curve for the
+    /// neutral line); on the neutral line, between the curves it meets; against the solid
+    /// block or in tension, that side of the stroke's end. Empty (NaN) for a state without a
+    /// frozen law.
+    fn frozen_law(&self, c: &LeafState, k_c: &Prepared, min_change: f64) -> ((f64, f64), (u32, u32), bool) {
         let hc = c.d.clamp(0.0, self.stroke);
         match self.frozen_curve(c) {
             Some(FrozenRubber::Curve(curve)) => {
                 let (lo, hi) = self.frozen_piece(curve, c, min_change);
                 let xs = curve.xs();
-                if c.branch == branch::LOADING {
-                    (hc, xs[hi].min(self.stroke))
-                } else {
-                    (xs[lo].max(0.0), hc)
-                }
+                let range = if c.branch == branch::LOADING { (hc, xs[hi].min(self.stroke)) } else { (xs[lo].max(0.0), hc) };
+                // a flat stretch (a force held over a range of deflection) has no inverse to
+                // continue: such a piece keeps the ordinary law
+                (range, (lo as u32, hi as u32), (lo..hi).all(|i| curve.seg_slope(i) > 0.0))
             }
-            Some(FrozenRubber::Line { .. }) => match c.branch {
-                branch::SOLID => (self.stroke, f64::INFINITY),
-                branch::TENSION => (f64::NEG_INFINITY, 0.0),
-                // the neutral line between the unloading curve below and the loading curve above
-                _ => (k_c.rub[0].path.hs.max(0.0), k_c.rub[1].path.hs.min(self.stroke)),
-            },
-            None => (f64::NAN, f64::NAN),
+            Some(FrozenRubber::Line { .. }) => {
+                let range = match c.branch {
+                    branch::SOLID => (self.stroke, f64::INFINITY),
+                    branch::TENSION => (f64::NEG_INFINITY, 0.0),
+                    // the neutral line between the unloading curve below and the loading curve above
+                    _ => (k_c.rub[0].path.hs.max(0.0), k_c.rub[1].path.hs.min(self.stroke)),
+                };
+                (range, (0, 0), true)
+            }
+            None => ((f64::NAN, f64::NAN), (0, 0), false),
         }
     }
 
