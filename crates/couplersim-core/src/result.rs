@@ -134,11 +134,29 @@ impl SimResult {
     /// The time series, in the order of the fields.
     pub fn series(&self) -> [&Vec<f64>; 19] {
         [
-            &self.time, &self.car_u, &self.car_v, &self.car_a, &self.car_friction, &self.iface_force, &self.iface_defl, &self.elem_defl, &self.elem_force, &self.elem_branch,
-            &self.elem_work, &self.elem_stored, &self.e_kinetic, &self.e_friction, &self.e_couplers, &self.e_car_bodies, &self.e_stored, &self.e_interfaces, &self.e_balance_error,
+            &self.time,
+            &self.car_u,
+            &self.car_v,
+            &self.car_a,
+            &self.car_friction,
+            &self.iface_force,
+            &self.iface_defl,
+            &self.elem_defl,
+            &self.elem_force,
+            &self.elem_branch,
+            &self.elem_work,
+            &self.elem_stored,
+            &self.e_kinetic,
+            &self.e_friction,
+            &self.e_couplers,
+            &self.e_car_bodies,
+            &self.e_stored,
+            &self.e_interfaces,
+            &self.e_balance_error,
         ]
     }
 
+    /// [`SimResult::series`], to change.
     fn series_mut(&mut self) -> [&mut Vec<f64>; 19] {
         [
             &mut self.time,
@@ -336,7 +354,8 @@ impl Sampler {
         }
     }
 
-    /// Do a job on a thread of its own: a failure is kept for the stepping thread to report.
+    /// Do a job, keeping a failure for the stepping thread to report (and skipping the jobs
+    /// after it).
     pub fn run(&mut self, m: &Model, lay: &Layout, job: &Job) {
         if self.error.is_some() {
             return;
@@ -587,10 +606,10 @@ impl Recorder {
     }
 
     fn next_sample_time(&self) -> f64 {
-        self.next_sample_time_of(self.next_k)
+        self.sample_time_at(self.next_k)
     }
 
-    fn next_sample_time_of(&self, k: u64) -> f64 {
+    fn sample_time_at(&self, k: u64) -> f64 {
         match self.output_dt {
             Some(dt) => sample_time(k, dt, self.t_end),
             None => f64::INFINITY,
@@ -613,7 +632,7 @@ impl Recorder {
         if first == end {
             return Ok(());
         }
-        self.last_t = self.next_sample_time_of(end - 1);
+        self.last_t = self.sample_time_at(end - 1);
         match &mut self.samples {
             Samples::Here(s) => s.inside(m, lay, hist, first..end, t0, y0, f0, t1, y1, f1),
             Samples::Aside(aside) => {

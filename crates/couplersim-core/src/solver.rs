@@ -719,7 +719,8 @@ fn run(m: &Model, o: &Options, series: bool, aside: bool, progress: &mut dyn FnM
         });
         let mut rec = Recorder::new(m, o, e0, true, Samples::Aside(Aside::new(queue, spent)));
         let outcome = integrate(m, o, lay, e0, &mut rec, progress);
-        // the later half of the samples still waiting is done here meanwhile
+        // the later half of the samples still waiting is done here meanwhile (in rows that
+        // grow as they go: no room for a whole run)
         let mut later = Sampler::new(m, lay, o, e0, false);
         for batch in rec.stop_sending() {
             batch.iter().for_each(|job| later.run(m, lay, job));
