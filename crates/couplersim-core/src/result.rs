@@ -95,6 +95,30 @@ pub struct Summary {
 }
 
 /// Time series, row-major (sample × item).
+/// Names of the time series of a [`SimResult`] (its field names), in the order of
+/// [`SimResult::series_mut`].
+pub const SERIES: [&str; 19] = [
+    "time",
+    "car_u",
+    "car_v",
+    "car_a",
+    "car_friction",
+    "iface_force",
+    "iface_defl",
+    "elem_defl",
+    "elem_force",
+    "elem_branch",
+    "elem_work",
+    "elem_stored",
+    "e_kinetic",
+    "e_friction",
+    "e_couplers",
+    "e_car_bodies",
+    "e_stored",
+    "e_interfaces",
+    "e_balance_error",
+];
+
 #[derive(Debug, Clone, Default)]
 pub struct SimResult {
     pub time: Vec<f64>,
@@ -131,33 +155,8 @@ impl SimResult {
     pub fn summary(&self) -> &Summary {
         self.summary.as_ref().expect("a finished result has a summary")
     }
-    /// The time series, in the order of the fields.
-    pub fn series(&self) -> [&Vec<f64>; 19] {
-        [
-            &self.time,
-            &self.car_u,
-            &self.car_v,
-            &self.car_a,
-            &self.car_friction,
-            &self.iface_force,
-            &self.iface_defl,
-            &self.elem_defl,
-            &self.elem_force,
-            &self.elem_branch,
-            &self.elem_work,
-            &self.elem_stored,
-            &self.e_kinetic,
-            &self.e_friction,
-            &self.e_couplers,
-            &self.e_car_bodies,
-            &self.e_stored,
-            &self.e_interfaces,
-            &self.e_balance_error,
-        ]
-    }
-
-    /// [`SimResult::series`], to change.
-    fn series_mut(&mut self) -> [&mut Vec<f64>; 19] {
+    /// The time series, in the order of [`SERIES`].
+    pub fn series_mut(&mut self) -> [&mut Vec<f64>; 19] {
         [
             &mut self.time,
             &mut self.car_u,

@@ -982,8 +982,8 @@ mod tests {
         for o in [rk4, dopri] {
             let [mut one, mut aside] = [false, true].map(|aside| run(&m, &o, true, aside, &mut |_| true).unwrap());
             assert!(one.n_samples() == (1.5 / o.output_dt.unwrap()).round() as usize + 1 && one.events.len() > 10, "{} samples, {:?}", one.n_samples(), one.events);
-            let bits = |r: &SimResult| -> Vec<Vec<u64>> { r.series().iter().map(|v| v.iter().map(|x| x.to_bits()).collect()).collect() };
-            assert!(bits(&one) == bits(&aside), "{:?}: series differ", o.method);
+            let bits = |r: &mut SimResult| -> Vec<Vec<u64>> { r.series_mut().iter().map(|v| v.iter().map(|x| x.to_bits()).collect()).collect() };
+            assert!(bits(&mut one) == bits(&mut aside), "{:?}: series differ", o.method);
             (one.stats.wall_time_s, aside.stats.wall_time_s) = (0.0, 0.0);
             assert_eq!(one.stats, aside.stats);
             assert_eq!(one.events, aside.events);

@@ -160,7 +160,7 @@ impl F64Series {
     }
 }
 
-fn result_to_dict(py: Python<'_>, r: SimResult) -> PyResult<Bound<'_, PyDict>> {
+fn result_to_dict(py: Python<'_>, mut r: SimResult) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("car_names", &r.car_names)?;
     d.set_item("iface_names", &r.iface_names)?;
@@ -169,29 +169,8 @@ fn result_to_dict(py: Python<'_>, r: SimResult) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("summary_json", serde_json::to_string(&r.summary).map_err(js)?)?;
     d.set_item("stats_json", serde_json::to_string(&r.stats).map_err(js)?)?;
     d.set_item("events_json", serde_json::to_string(&r.events).map_err(js)?)?;
-    let fields: [(&str, Vec<f64>); 19] = [
-        ("time", r.time),
-        ("car_u", r.car_u),
-        ("car_v", r.car_v),
-        ("car_a", r.car_a),
-        ("car_friction", r.car_friction),
-        ("iface_force", r.iface_force),
-        ("iface_defl", r.iface_defl),
-        ("elem_defl", r.elem_defl),
-        ("elem_force", r.elem_force),
-        ("elem_branch", r.elem_branch),
-        ("elem_work", r.elem_work),
-        ("elem_stored", r.elem_stored),
-        ("e_kinetic", r.e_kinetic),
-        ("e_friction", r.e_friction),
-        ("e_couplers", r.e_couplers),
-        ("e_car_bodies", r.e_car_bodies),
-        ("e_stored", r.e_stored),
-        ("e_interfaces", r.e_interfaces),
-        ("e_balance_error", r.e_balance_error),
-    ];
-    for (k, v) in fields {
-        d.set_item(k, Py::new(py, F64Series::new(v))?)?;
+    for (k, v) in couplersim_core::result::SERIES.into_iter().zip(r.series_mut()) {
+        d.set_item(k, Py::new(py, F64Series::new(std::mem::take(v)))?)?;
     }
     Ok(d)
 }
