@@ -765,6 +765,17 @@ impl Element {
         }
     }
 
+    /// The force at which [`Element::frozen_deflection`] plus straight lines in series (summed
+    /// plastic set `p` and compliance `c`) reaches `target`, solved directly where the frozen
+    /// law is a rubber's (see [`Rubber::frozen_series_force`]); None otherwise.
+    #[inline]
+    pub fn frozen_series_force(&self, c: &LeafState, k_c: &Prepared, p: f64, cc: f64, target: f64) -> Option<f64> {
+        match self {
+            Element::Rubber(r) if k_c.freezable && k_c.line.is_none() => r.frozen_series_force(c, k_c.piece, p, cc, target),
+            _ => None,
+        }
+    }
+
     /// Does the element continue its committed regime in [`Element::frozen_force`] (`k_c` from
     /// [`Element::prepare_frozen`])?
     #[inline]
@@ -1391,6 +1402,36 @@ impl Rubber {
                     let k = curve.slope(d);
                     (d, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
                 }
+            }
+        })
+    }
+
+    /// The force F at which this rubber's frozen law, in series with straight lines of
+    /// summed plastic set `p` and compliance `c`, has total deflection `target`:
+    /// p + c·F + δ(F) = target, with δ the inverse of [`Rubber::frozen_force`]. The frozen law
+    /// is piecewise linear, so is the total: the segment is found among the knots of the piece
+    /// and the equation solved on it, instead of iterating. None for a flat line, which has no
+    /// inverse to solve on.
+    fn frozen_series_force(&self, c: &LeafState, piece: (u32, u32), p: f64, cc: f64, target: f64) -> Option<f64> {
+        Some(match self.frozen_curve(c)? {
+            FrozenRubber::Line { d0, f0, k } if k > 0.0 => f0 + (target - p - cc * f0 - d0) / (cc + 1.0 / k),
+            FrozenRubber::Line { .. } => return None,
+            FrozenRubber::Curve(curve) => {
+                let (xs, ys) = (curve.xs(), curve.ys());
+                // residual at knot i; the segments before lo and after hi extrapolate (every
+                // slope of a frozen piece is positive, see Rubber::frozen_law)
+                let r = |i: usize| p + cc * ys[i] + xs[i] - target;
+                let (mut a, mut b) = (piece.0 as usize, piece.1 as usize - 1);
+                // the last knot in [a, b] whose residual is not positive, else a
+                while a < b {
+                    let m = (a + b).div_ceil(2);
+                    if r(m) <= 0.0 {
+                        a = m;
+                    } else {
+                        b = m - 1;
+                    }
+                }
+                ys[a] - r(a) / (cc + 1.0 / curve.seg_slope(a))
             }
         })
     }

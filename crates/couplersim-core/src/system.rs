@@ -487,28 +487,36 @@ impl<'a> Eval<'a> {
             None => (target - ch.p) / ch.c,
             Some(l) => {
                 let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
-                let (x0, scale, tol_r, tol_x) = self.series_start(n, target);
-                // no jump to start on a bracket of: a frozen law has none, nor has a rubber's
-                // ordinary law (the curved member is a rubber: the others' frozen laws are lines)
                 let frozen = self.frozen;
-                let root = solve_increasing(
-                    |f| match if frozen { el.frozen_deflection(c, k_c, f) } else { Some(el.deflection_prepared(c, k_c, f)) } {
-                        Some((d, dc)) => (d + ch.p + ch.c * f - target, dc + ch.c),
-                        None => (f64::NAN, f64::NAN),
-                    },
-                    x0,
-                    scale,
-                    tol_r,
-                    tol_x,
-                    None,
-                );
-                if !root.converged {
-                    return Err(self.fail());
-                }
-                if frozen && !el.frozen_holds(k_c, target - ch.p - ch.c * root.x) {
+                // the frozen law is piecewise linear: solved directly
+                let f = match frozen.then(|| el.frozen_series_force(c, k_c, ch.p, ch.c, target)).flatten() {
+                    Some(f) => f,
+                    None => {
+                        let (x0, scale, tol_r, tol_x) = self.series_start(n, target);
+                        // no jump to start on a bracket of: a frozen law has none, nor has a
+                        // rubber's ordinary law (the curved member is a rubber: the others'
+                        // frozen laws are lines)
+                        let root = solve_increasing(
+                            |f| match if frozen { el.frozen_deflection(c, k_c, f) } else { Some(el.deflection_prepared(c, k_c, f)) } {
+                                Some((d, dc)) => (d + ch.p + ch.c * f - target, dc + ch.c),
+                                None => (f64::NAN, f64::NAN),
+                            },
+                            x0,
+                            scale,
+                            tol_r,
+                            tol_x,
+                            None,
+                        );
+                        if !root.converged {
+                            return Err(self.fail());
+                        }
+                        root.x
+                    }
+                };
+                if frozen && !el.frozen_holds(k_c, target - ch.p - ch.c * f) {
                     self.mark_left(l);
                 }
-                root.x
+                f
             }
         };
         if !self.frozen {

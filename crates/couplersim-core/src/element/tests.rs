@@ -24,6 +24,10 @@ macro_rules! assert_close {
         let (a, b): (f64, f64) = ($a, $b);
         assert!(close(a, b, $rel, $abs), "{} = {a:.15e}, expected {} = {b:.15e} (diff {:.3e})", stringify!($a), stringify!($b), a - b);
     }};
+    ($a:expr, $b:expr, $rel:expr, $abs:expr, $($what:tt)+) => {{
+        let (a, b): (f64, f64) = ($a, $b);
+        assert!(close(a, b, $rel, $abs), "{}: {} = {a:.15e}, expected {} = {b:.15e} (diff {:.3e})", format!($($what)+), stringify!($a), stringify!($b), a - b);
+    }};
 }
 
 fn el(kind: ElementKind) -> Element {
@@ -351,6 +355,49 @@ fn rubber_frozen_law_continues_the_committed_regime() {
     }
     // nothing to continue in the virgin state
     assert!(e.frozen_force(&v0(), &e.prepare_frozen(&v0(), 0.05, 0.0), 0.01).is_none());
+}
+
+/// A rubber's frozen law in series with straight lines is solved directly, on the segment that
+/// holds the solution: the total deflection closes, and the rubber's share is where its frozen
+/// law carries that force. On a piece of a curve (inside it and on the straight lines that
+/// extend it), on the whole curve, on the neutral line, against the solid block and in tension.
+#[test]
+fn a_rubber_in_series_with_lines_is_solved_on_its_segment() {
+    let e = el(ElementKind::RubberBuffer {
+        deflection: vec![0.0, 0.01, 0.02, 0.03, 0.05, 0.08],
+        loading: vec![0.0, 40e3, 90e3, 150e3, 400e3, 1000e3],
+        unloading: vec![0.0, 10e3, 25e3, 45e3, 120e3, 400e3],
+        k_eq: 1e8,
+        k_solid: 1e9,
+        k_tension: 1e6,
+    });
+    let loading = walk_to(&e, &v0(), 0.025, 5);
+    let unloading = walk_to(&e, &walk_to(&e, &loading, 0.075, 10), 0.04, 10);
+    let neutral = walk(&e, &loading, &[0.0249]);
+    let solid = walk_to(&e, &loading, 0.085, 10);
+    let tension = walk_to(&e, &v0(), -0.002, 3);
+    let states = [(loading, branch::LOADING), (unloading, branch::UNLOADING), (neutral, branch::NEUTRAL), (solid, branch::SOLID), (tension, branch::TENSION)];
+    for (c, b) in states {
+        assert_eq!(c.branch, b);
+        // one segment's piece (every knot a kink) and the whole curve (none)
+        for min_change in [0.0, 0.99] {
+            let k_c = e.prepare_frozen(&c, min_change, 0.0);
+            for (p, cc) in [(0.0, 0.0), (0.003, 2.5e-9), (-0.01, 1e-7)] {
+                for i in 0..=40 {
+                    let target = -0.02 + 0.12 * i as f64 / 40.0;
+                    let f = e.frozen_series_force(&c, &k_c, p, cc, target).unwrap();
+                    let (d, _) = e.frozen_deflection(&c, &k_c, f).unwrap();
+                    let what = format!("branch {b} min_change {min_change} p {p} c {cc} target {target}");
+                    assert_close!(p + cc * f + d, target, 1e-12, 1e-15, "{what}");
+                    assert_close!(e.frozen_force(&c, &k_c, target - p - cc * f).unwrap(), f, 1e-9, 1e-6, "{what}");
+                }
+            }
+        }
+    }
+    // a straight element, or a state with no frozen law, is no rubber to solve
+    assert!(e.frozen_series_force(&v0(), &e.prepare_frozen(&v0(), 0.0, 0.0), 0.0, 0.0, 0.01).is_none());
+    let spring = el(ElementKind::LinearSpring { k: 1e6 });
+    assert!(spring.frozen_series_force(&v0(), &spring.prepare_frozen(&v0(), 0.0, 0.0), 0.0, 0.0, 0.01).is_none());
 }
 
 /// The frozen law of an element on a straight elastic line (spring, unbroken bolt, tube or car
