@@ -564,28 +564,31 @@ impl<'a> Eval<'a> {
                 dc[i] = self.deflection_fast(k, f)?;
             }
         }
-        let sum: f64 = dc.iter().map(|x| x.0).sum();
+        let (mut sum, mut csum, mut n_inf) = (0.0, 0.0, 0usize);
+        for &(d, c) in dc.iter() {
+            sum += d;
+            csum += c;
+            n_inf += c.is_infinite() as usize;
+        }
         let rem = target - sum;
         if rem.abs() > 1e-12 + 1e-12 * target.abs() {
             let j = self.jump_member(statics, f, bracket)?;
             dc[j].0 += rem;
             self.out.jump[self.iface] = Some(self.m.first_leaf(statics[j]));
         }
-        let n_inf = dc.iter().filter(|x| x.1.is_infinite()).count();
-        let csum: f64 = dc.iter().map(|x| x.1).sum();
-        for (i, &k) in statics.iter().enumerate() {
+        for (&k, &(d, c)) in statics.iter().zip(dc.iter()) {
             let share = if n_inf > 0 {
-                if dc[i].1.is_infinite() {
+                if c.is_infinite() {
                     1.0 / n_inf as f64
                 } else {
                     0.0
                 }
             } else if csum > 0.0 {
-                dc[i].1 / csum
+                c / csum
             } else {
                 1.0 / statics.len() as f64
             };
-            self.force_fast(k, dc[i].0, rate * share)?;
+            self.force_fast(k, d, rate * share)?;
         }
         Ok(())
     }
