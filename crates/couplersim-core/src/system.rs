@@ -826,16 +826,17 @@ pub fn rhs_part(
     let (dw, rest) = tail.split_at_mut(lay.w_iface - lay.w_rate);
     let (dwi, dwf) = rest.split_at_mut(lay.w_fric - lay.w_iface);
     let s = &y[lay.s..lay.w_rate];
+    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen };
     let mut eval_iface = |i: usize| -> Result<()> {
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let d = ur - uf;
         let rate = vr - vf;
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work, states: with_work, frozen };
+        ev.iface = i;
         let f = ev.force(iface.root, d, rate)?;
-        out.iface_force[i] = f;
-        out.iface_defl[i] = d;
+        ev.out.iface_force[i] = f;
+        ev.out.iface_defl[i] = d;
         dwi[i] = f * rate;
         Ok(())
     };
