@@ -166,7 +166,7 @@ impl Table {
         let i = self.seg(x);
         let xi = self.x[i];
         let yi = self.y[i];
-        let s = self.slope(x);
+        let s = self.k[i];
         let dx = x - xi;
         self.cum[i] + yi * dx + 0.5 * s * dx * dx
     }
