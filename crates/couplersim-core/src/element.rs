@@ -135,18 +135,20 @@ pub struct Prepared {
     frozen_range: (f64, f64),
     /// whether the element has a frozen law in this state ([`Element::can_freeze`])
     freezable: bool,
-    /// an element whose committed regime is a straight elastic line (a spring, an unbroken
-    /// bolt, a tube or a car body below its yield): its frozen law f = k·(d − p), as (p, k)
-    /// ([`Element::frozen_line`])
+    /// an element whose committed regime is a straight line (a spring, an unbroken bolt, a
+    /// tube or a car body below its yield, a rubber on its neutral line, against its solid
+    /// block or in tension): its frozen law f = k·(d − p), as (p, k) ([`Element::frozen_line`],
+    /// [`Rubber::frozen_curve`])
     line: Option<(f64, f64)>,
 }
 
 impl Prepared {
-    /// The frozen law as a straight line, (p, k) with f = k·(d − p), and the largest force at
-    /// which it is still the ordinary law (see [`Element::frozen_holds`]); None for any other.
+    /// The frozen law as a straight line, (p, k) with f = k·(d − p), and the smallest and the
+    /// largest force at which it is still the ordinary law (see [`Element::frozen_holds`]);
+    /// None for any other.
     #[inline]
-    pub fn frozen_line(&self) -> Option<(f64, f64, f64)> {
-        self.line.map(|(p, k)| (p, k, k * (self.frozen_range.1 - p)))
+    pub fn frozen_line(&self) -> Option<(f64, f64, f64, f64)> {
+        self.line.map(|(p, k)| (p, k, k * (self.frozen_range.0 - p), k * (self.frozen_range.1 - p)))
     }
 }
 
@@ -577,6 +579,12 @@ impl Element {
             p.frozen_range = (lo - slack, hi + slack);
             p.piece = piece;
             p.freezable = freezable;
+            // a line is solved as one, in series with others (see system::FrozenChain)
+            if let Some(FrozenRubber::Line { d0, f0, k }) = r.frozen_curve(c) {
+                if k > 0.0 {
+                    p.line = Some((d0 - f0 / k, k));
+                }
+            }
         }
         p
     }
@@ -1406,15 +1414,14 @@ impl Rubber {
         })
     }
 
-    /// The force F at which this rubber's frozen law, in series with straight lines of
-    /// summed plastic set `p` and compliance `c`, has total deflection `target`:
+    /// The force F at which this rubber's frozen law on a curve, in series with straight lines
+    /// of summed plastic set `p` and compliance `c`, has total deflection `target`:
     /// p + c·F + δ(F) = target, with δ the inverse of [`Rubber::frozen_force`]. The frozen law
     /// is piecewise linear, so is the total: the segment is found among the knots of the piece
-    /// and the equation solved on it, instead of iterating. None for a flat line, which has no
-    /// inverse to solve on.
+    /// and the equation solved on it, instead of iterating. None on a line (solved as one, see
+    /// [`Prepared::frozen_line`]).
     fn frozen_series_force(&self, c: &LeafState, piece: (u32, u32), p: f64, cc: f64, target: f64) -> Option<f64> {
         Some(match self.frozen_curve(c)? {
-            FrozenRubber::Line { d0, f0, k } if k > 0.0 => f0 + (target - p - cc * f0 - d0) / (cc + 1.0 / k),
             FrozenRubber::Line { .. } => return None,
             FrozenRubber::Curve(curve) => {
                 let (xs, ys) = (curve.xs(), curve.ys());

@@ -59,10 +59,11 @@ pub struct SeriesMemo {
 }
 
 /// A series node of single static elements that all have frozen laws, straight lines but
-/// for at most one (a rubber): its deflection at force F is δ(F) = p + c·F + d_curved(F). The
-/// stages solve this with one inverse per iteration instead of one per member, on the frozen
-/// laws or, where the lines still hold, on the ordinary ones ([`Eval::chain_force`]). Built at
-/// each commit from the members' frozen laws ([`History::take`]).
+/// for at most one (a rubber on a curve): its deflection at force F is
+/// δ(F) = p + c·F + d_curved(F). The stages solve this at once on the frozen laws (on the
+/// curved member's segment), and the ordinary evaluations where the lines still hold with one
+/// inverse per iteration instead of one per member ([`Eval::chain_force`]). Built at each
+/// commit from the members' frozen laws ([`History::take`]).
 #[derive(Debug, Clone, Copy)]
 pub struct FrozenChain {
     /// the straight members' plastic sets and compliances, summed
@@ -70,9 +71,10 @@ pub struct FrozenChain {
     c: f64,
     /// the member that is no straight line (leaf), if any
     curved: Option<usize>,
-    /// the largest force at which every straight member is still on its ordinary law (with
+    /// the force range over which every straight member is still on its ordinary law (with
     /// the slack that widens the frozen laws' ranges), and the largest force that slack
     /// amounts to
+    f_min: f64,
     f_max: f64,
     slack_force: f64,
 }
@@ -83,13 +85,14 @@ impl FrozenChain {
         if !rates.is_empty() {
             return None;
         }
-        let mut ch = FrozenChain { p: 0.0, c: 0.0, curved: None, f_max: f64::INFINITY, slack_force: 0.0 };
+        let mut ch = FrozenChain { p: 0.0, c: 0.0, curved: None, f_min: f64::NEG_INFINITY, f_max: f64::INFINITY, slack_force: 0.0 };
         for &member in statics {
             let Node::Leaf(l) = m.nodes[member] else { return None };
             match prep[l].frozen_line() {
-                Some((p, k, f_max)) => {
+                Some((p, k, f_min, f_max)) => {
                     ch.p += p;
                     ch.c += 1.0 / k;
+                    ch.f_min = ch.f_min.max(f_min);
                     ch.f_max = ch.f_max.min(f_max);
                     ch.slack_force = ch.slack_force.max(k * slack);
                 }
@@ -521,12 +524,12 @@ impl<'a> Eval<'a> {
         };
         if !self.frozen {
             // every line within its range, less the slack that widens it
-            return Ok((f <= ch.f_max - ch.slack_force).then_some(f));
+            return Ok((ch.f_min + ch.slack_force <= f && f <= ch.f_max - ch.slack_force).then_some(f));
         }
-        if f > ch.f_max {
+        if f > ch.f_max || f < ch.f_min {
             for &k in statics {
                 let Node::Leaf(l) = self.m.nodes[k] else { continue };
-                if self.h.prep[l].frozen_line().is_some_and(|(_, _, f_max)| f > f_max) {
+                if self.h.prep[l].frozen_line().is_some_and(|(_, _, f_min, f_max)| f > f_max || f < f_min) {
                     self.mark_left(l);
                 }
             }

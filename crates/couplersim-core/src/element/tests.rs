@@ -357,12 +357,14 @@ fn rubber_frozen_law_continues_the_committed_regime() {
     assert!(e.frozen_force(&v0(), &e.prepare_frozen(&v0(), 0.05, 0.0), 0.01).is_none());
 }
 
-/// A rubber's frozen law in series with straight lines is solved directly, on the segment that
-/// holds the solution: the total deflection closes, and the rubber's share is where its frozen
-/// law carries that force. On a piece of a curve (inside it and on the straight lines that
-/// extend it), on the whole curve, on the neutral line, against the solid block and in tension.
+/// A rubber's frozen law on a curve, in series with straight lines, is solved directly on the
+/// segment that holds the solution: the total deflection closes, and the rubber's share is
+/// where its frozen law carries that force; on a piece of a curve (inside it and on the
+/// straight lines that extend it) and on the whole curve. On its neutral line, against its
+/// solid block and in tension its frozen law is a line like a spring's, (p, k) with the force
+/// range where it is the ordinary law, which a chain sums with the others.
 #[test]
-fn a_rubber_in_series_with_lines_is_solved_on_its_segment() {
+fn a_rubber_in_series_with_lines_is_solved_on_its_segment_or_as_a_line() {
     let e = el(ElementKind::RubberBuffer {
         deflection: vec![0.0, 0.01, 0.02, 0.03, 0.05, 0.08],
         loading: vec![0.0, 40e3, 90e3, 150e3, 400e3, 1000e3],
@@ -373,15 +375,12 @@ fn a_rubber_in_series_with_lines_is_solved_on_its_segment() {
     });
     let loading = walk_to(&e, &v0(), 0.025, 5);
     let unloading = walk_to(&e, &walk_to(&e, &loading, 0.075, 10), 0.04, 10);
-    let neutral = walk(&e, &loading, &[0.0249]);
-    let solid = walk_to(&e, &loading, 0.085, 10);
-    let tension = walk_to(&e, &v0(), -0.002, 3);
-    let states = [(loading, branch::LOADING), (unloading, branch::UNLOADING), (neutral, branch::NEUTRAL), (solid, branch::SOLID), (tension, branch::TENSION)];
-    for (c, b) in states {
+    for (c, b) in [(loading, branch::LOADING), (unloading, branch::UNLOADING)] {
         assert_eq!(c.branch, b);
         // one segment's piece (every knot a kink) and the whole curve (none)
         for min_change in [0.0, 0.99] {
             let k_c = e.prepare_frozen(&c, min_change, 0.0);
+            assert!(k_c.frozen_line().is_none());
             for (p, cc) in [(0.0, 0.0), (0.003, 2.5e-9), (-0.01, 1e-7)] {
                 for i in 0..=40 {
                     let target = -0.02 + 0.12 * i as f64 / 40.0;
@@ -394,7 +393,25 @@ fn a_rubber_in_series_with_lines_is_solved_on_its_segment() {
             }
         }
     }
-    // a straight element, or a state with no frozen law, is no rubber to solve
+    let neutral = walk(&e, &loading, &[0.0249]);
+    let solid = walk_to(&e, &loading, 0.085, 10);
+    let tension = walk_to(&e, &v0(), -0.002, 3);
+    for (c, b, k) in [(neutral, branch::NEUTRAL, 1e8), (solid, branch::SOLID, 1e9), (tension, branch::TENSION, 1e6)] {
+        assert_eq!(c.branch, b);
+        let k_c = e.prepare_frozen(&c, 0.0, 0.0);
+        let (p, k_line, f_min, f_max) = k_c.frozen_line().unwrap();
+        assert_eq!(k_line, k, "branch {b}");
+        assert!(e.frozen_series_force(&c, &k_c, 0.0, 0.0, c.d).is_none());
+        // the line through the committed state, the ordinary law over its force range
+        assert_close!(k * (c.d - p), c.f, 1e-12, 1e-6);
+        for i in 0..=40 {
+            let d = -0.02 + 0.12 * i as f64 / 40.0;
+            let f = e.frozen_force(&c, &k_c, d).unwrap();
+            assert_close!(f, k * (d - p), 1e-12, 1e-6, "branch {b} at {d}");
+            assert_eq!(e.frozen_holds(&k_c, d), f_min <= f && f <= f_max, "branch {b} at {d}");
+        }
+    }
+    // a state with no frozen law, or a straight element, is no curve to solve on
     assert!(e.frozen_series_force(&v0(), &e.prepare_frozen(&v0(), 0.0, 0.0), 0.0, 0.0, 0.01).is_none());
     let spring = el(ElementKind::LinearSpring { k: 1e6 });
     assert!(spring.frozen_series_force(&v0(), &spring.prepare_frozen(&v0(), 0.0, 0.0), 0.0, 0.0, 0.01).is_none());
