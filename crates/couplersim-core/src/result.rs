@@ -645,7 +645,7 @@ impl Recorder {
                         g.copy_from(hist);
                         Job::Inside { first, end, t0, t1, y0: a, f0: b, y1: c, f1: d, hist: g }
                     }
-                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), hist: hist.clone() },
+                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), hist: hist.for_samples() },
                 };
                 aside.push(job);
                 Ok(())

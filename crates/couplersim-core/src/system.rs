@@ -114,7 +114,7 @@ pub struct History {
     /// per leaf: what its law needs from the committed state (Element::prepare_frozen), looked
     /// up once per commit instead of in every trial and inverse of the series solves
     pub prep: Vec<Prepared>,
-    /// per node: its [`FrozenChain`], if it is one
+    /// per node: its [`FrozenChain`], if it is one (empty: none, see [`History::for_samples`])
     pub chains: Vec<Option<FrozenChain>>,
     /// per leaf: the count of preparations, over all leaves, at its last one (copies compare
     /// these instead of the constants, [`History::copy_from`])
@@ -169,11 +169,17 @@ impl History {
         self.modes.copy_from_slice(&end.modes);
     }
 
-    /// `*self = o.clone()` in the buffers `self` has (a sampler aside gets a history per step),
-    /// for `self` an earlier copy of `o` or of the history it came from: the constants of a
-    /// leaf are copied only where they were prepared since.
+    /// A copy for the output samples, which are ordinary evaluations: without the frozen
+    /// chains, which only the stages use (so less to copy for a sampler aside).
+    pub fn for_samples(&self) -> History {
+        History { chains: Vec::new(), ..self.clone() }
+    }
+
+    /// `*self = o.for_samples()` in the buffers `self` has (a sampler aside gets a history per
+    /// step), for `self` an earlier copy of `o` or of the history it came from: the constants
+    /// of a leaf are copied only where they were prepared since.
     pub fn copy_from(&mut self, o: &History) {
-        let History { leaves, node_force, series, modes, prep, chains, prep_count, preparations, kink_min_change, frozen_slack } = o;
+        let History { leaves, node_force, series, modes, prep, chains: _, prep_count, preparations, kink_min_change, frozen_slack } = o;
         self.leaves.clone_from(leaves);
         self.node_force.clone_from(node_force);
         self.series.clone_from(series);
@@ -185,7 +191,6 @@ impl History {
             }
         }
         self.preparations = *preparations;
-        self.chains.clone_from(chains);
         self.kink_min_change = *kink_min_change;
         self.frozen_slack = *frozen_slack;
     }
@@ -485,7 +490,8 @@ impl<'a> Eval<'a> {
     /// laws, with the curved member's own law, where every straight member is still on its
     /// line there (else None: the long way, as where the node is no chain).
     fn chain_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<Option<f64>> {
-        let Some(ch) = self.h.chains[n].filter(|_| !self.states) else { return Ok(None) };
+        // (none in a history for the samples)
+        let Some(ch) = self.h.chains.get(n).copied().flatten().filter(|_| !self.states) else { return Ok(None) };
         let f = match ch.curved {
             None => (target - ch.p) / ch.c,
             Some(l) => {
