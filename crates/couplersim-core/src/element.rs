@@ -775,7 +775,8 @@ impl Element {
 
     /// The force at which [`Element::frozen_deflection`] plus straight lines in series (summed
     /// plastic set `p` and compliance `c`) reaches `target`, solved directly where the frozen
-    /// law is a rubber's (see [`Rubber::frozen_series_force`]); None otherwise.
+    /// law is a rubber's curve (see [`Rubber::frozen_series_force`]); None otherwise (a line
+    /// is summed with the others, [`Prepared::frozen_line`]).
     #[inline]
     pub fn frozen_series_force(&self, c: &LeafState, k_c: &Prepared, p: f64, cc: f64, target: f64) -> Option<f64> {
         match self {
