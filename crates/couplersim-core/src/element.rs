@@ -144,8 +144,8 @@ pub struct Prepared {
 
 impl Prepared {
     /// The frozen law as a straight line, (p, k) with f = k·(d − p), and the smallest and the
-    /// largest force at which it is still the ordinary law (see [`Element::frozen_holds`]);
-    /// None for any other.
+    /// largest force at which it is still the ordinary law (see [`Element::frozen_holds`]; the
+    /// range widened by the slack of [`Element::prepare_frozen`]); None for any other.
     #[inline]
     pub fn frozen_line(&self) -> Option<(f64, f64, f64, f64)> {
         self.line.map(|(p, k)| (p, k, k * (self.frozen_range.0 - p), k * (self.frozen_range.1 - p)))
@@ -579,11 +579,9 @@ impl Element {
             p.frozen_range = (lo - slack, hi + slack);
             p.piece = piece;
             p.freezable = freezable;
-            // a line is solved as one, in series with others (see system::FrozenChain)
-            if let Some(FrozenRubber::Line { d0, f0, k }) = r.frozen_curve(c) {
-                if k > 0.0 {
-                    p.line = Some((d0 - f0 / k, k));
-                }
+            // a line (k > 0, validated) is summed with the others in series (system::FrozenChain)
+            if let Some(FrozenRubber::Line { d0, f0, k }) = r.frozen_curve(c).filter(|_| freezable) {
+                p.line = Some((d0 - f0 / k, k));
             }
         }
         p
@@ -774,7 +772,7 @@ impl Element {
     }
 
     /// The force at which [`Element::frozen_deflection`] plus straight lines in series (summed
-    /// plastic set `p` and compliance `c`) reaches `target`, solved directly where the frozen
+    /// plastic set `p` and compliance `cc`) reaches `target`, solved directly where the frozen
     /// law is a rubber's curve (see [`Rubber::frozen_series_force`]); None otherwise (a line
     /// is summed with the others, [`Prepared::frozen_line`]).
     #[inline]
@@ -1360,88 +1358,69 @@ impl Rubber {
         }
     }
 
-    /// The law continued in the committed regime of `c`: its branch, the piece of curve between
-    /// two kinks (`piece`, from [`Rubber::frozen_piece`]) and the side of the stroke's ends
-    /// that `c` is on, each extended as a straight line beyond its ends. Equal to
-    /// [`Element::trial`]'s force as long as the trial stays in that regime, and smooth
-    /// through a switch out of it: the integrator's stages use it, so that the step's
-    /// interpolant stays accurate up to the switch and the state there can be taken from it.
+    /// The law continued in the committed regime of `c` on a curve: the piece of it between
+    /// two kinks (`piece`, from [`Rubber::frozen_piece`]), extended as a straight line beyond
+    /// its ends (None off a curve: the neutral line, the solid block and the tension spring are
+    /// straight lines, [`Prepared::frozen_line`]). Equal to [`Element::trial`]'s force as long
+    /// as the trial stays in that regime, and smooth through a switch out of it: the
+    /// integrator's stages use it, so that the step's interpolant stays accurate up to the
+    /// switch and the state there can be taken from it.
     fn frozen_force(&self, c: &LeafState, piece: (u32, u32), d: f64) -> Option<f64> {
-        Some(match self.frozen_curve(c)? {
-            FrozenRubber::Line { d0, f0, k } => f0 + k * (d - d0),
-            FrozenRubber::Curve(curve) => {
-                let (lo, hi) = (piece.0 as usize, piece.1 as usize);
-                let xs = curve.xs();
-                let (a, b) = (xs[lo], xs[hi]);
-                if d < a {
-                    curve.eval(a) + curve.seg_slope(lo) * (d - a)
-                } else if d > b {
-                    curve.eval(b) + curve.seg_slope(hi - 1) * (d - b)
-                } else {
-                    curve.eval(d)
-                }
-            }
+        let curve = self.curve_of(c.branch)?;
+        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+        let xs = curve.xs();
+        let (a, b) = (xs[lo], xs[hi]);
+        Some(if d < a {
+            curve.eval(a) + curve.seg_slope(lo) * (d - a)
+        } else if d > b {
+            curve.eval(b) + curve.seg_slope(hi - 1) * (d - b)
+        } else {
+            curve.eval(d)
         })
     }
 
-    /// Inverse of [`Rubber::frozen_force`] and its compliance.
+    /// Inverse of [`Rubber::frozen_force`] and its compliance (every slope of a frozen piece
+    /// is positive, [`Rubber::frozen_law`]).
     fn frozen_deflection(&self, c: &LeafState, piece: (u32, u32), f: f64) -> Option<(f64, f64)> {
-        // a flat line reaches no other force: below or above it lies at minus or plus infinity
-        let line = |d0: f64, f0: f64, k: f64| {
-            if k > 0.0 {
-                (d0 + (f - f0) / k, 1.0 / k)
-            } else if f == f0 {
-                (d0, f64::INFINITY)
-            } else {
-                (if f < f0 { -BIG } else { BIG }, f64::INFINITY)
-            }
-        };
-        Some(match self.frozen_curve(c)? {
-            FrozenRubber::Line { d0, f0, k } => line(d0, f0, k),
-            FrozenRubber::Curve(curve) => {
-                let (lo, hi) = (piece.0 as usize, piece.1 as usize);
-                let xs = curve.xs();
-                let (fa, fb) = (curve.eval(xs[lo]), curve.eval(xs[hi]));
-                if f < fa {
-                    line(xs[lo], fa, curve.seg_slope(lo))
-                } else if f > fb {
-                    line(xs[hi], fb, curve.seg_slope(hi - 1))
-                } else {
-                    let d = curve.inverse(f).clamp(xs[lo], xs[hi]);
-                    let k = curve.slope(d);
-                    (d, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
-                }
-            }
+        let curve = self.curve_of(c.branch)?;
+        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+        let xs = curve.xs();
+        let (fa, fb) = (curve.eval(xs[lo]), curve.eval(xs[hi]));
+        let line = |d0: f64, f0: f64, k: f64| (d0 + (f - f0) / k, 1.0 / k);
+        Some(if f < fa {
+            line(xs[lo], fa, curve.seg_slope(lo))
+        } else if f > fb {
+            line(xs[hi], fb, curve.seg_slope(hi - 1))
+        } else {
+            let d = curve.inverse(f).clamp(xs[lo], xs[hi]);
+            let k = curve.slope(d);
+            (d, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
         })
     }
 
     /// The force F at which this rubber's frozen law on a curve, in series with straight lines
-    /// of summed plastic set `p` and compliance `c`, has total deflection `target`:
-    /// p + c·F + δ(F) = target, with δ the inverse of [`Rubber::frozen_force`]. The frozen law
+    /// of summed plastic set `p` and compliance `cc`, has total deflection `target`:
+    /// p + cc·F + δ(F) = target, with δ the inverse of [`Rubber::frozen_force`]. The frozen law
     /// is piecewise linear, so is the total: the segment is found among the knots of the piece
-    /// and the equation solved on it, instead of iterating. None on a line (solved as one, see
-    /// [`Prepared::frozen_line`]).
+    /// and the equation solved on it, instead of iterating. None off a curve (a line is summed
+    /// with the others, [`Prepared::frozen_line`]).
     fn frozen_series_force(&self, c: &LeafState, piece: (u32, u32), p: f64, cc: f64, target: f64) -> Option<f64> {
-        Some(match self.frozen_curve(c)? {
-            FrozenRubber::Line { .. } => return None,
-            FrozenRubber::Curve(curve) => {
-                let (xs, ys) = (curve.xs(), curve.ys());
-                // residual at knot i; the segments before lo and after hi extrapolate (every
-                // slope of a frozen piece is positive, see Rubber::frozen_law)
-                let r = |i: usize| p + cc * ys[i] + xs[i] - target;
-                let (mut a, mut b) = (piece.0 as usize, piece.1 as usize - 1);
-                // the last knot in [a, b] whose residual is not positive, else a
-                while a < b {
-                    let m = (a + b).div_ceil(2);
-                    if r(m) <= 0.0 {
-                        a = m;
-                    } else {
-                        b = m - 1;
-                    }
-                }
-                ys[a] - r(a) / (cc + 1.0 / curve.seg_slope(a))
+        let curve = self.curve_of(c.branch)?;
+        let (xs, ys) = (curve.xs(), curve.ys());
+        // residual at knot i; the segments before lo and after hi extrapolate (every slope of
+        // a frozen piece is positive, and lo < hi, see Rubber::frozen_law)
+        let r = |i: usize| p + cc * ys[i] + xs[i] - target;
+        let (mut a, mut b) = (piece.0 as usize, piece.1 as usize - 1);
+        // the last knot in [a, b] whose residual is not positive, else a
+        while a < b {
+            let m = (a + b).div_ceil(2);
+            if r(m) <= 0.0 {
+                a = m;
+            } else {
+                b = m - 1;
             }
-        })
+        }
+        Some(ys[a] - r(a) / (cc + 1.0 / curve.seg_slope(a)))
     }
 
     /// Committed deflection and force of the hysteretic part (the rubber itself, without the

@@ -61,9 +61,10 @@ pub struct SeriesMemo {
 /// A series node of single static elements that all have frozen laws, straight lines but
 /// for at most one (a rubber on a curve): its deflection at force F is
 /// δ(F) = p + c·F + d_curved(F). The stages solve this at once on the frozen laws (on the
-/// curved member's segment), and the ordinary evaluations where the lines still hold with one
-/// inverse per iteration instead of one per member ([`Eval::chain_force`]). Built at each
-/// commit from the members' frozen laws ([`History::take`]).
+/// curved member's segment), and the stages on the ordinary laws (RK4's, or any without event
+/// location) where the lines still hold, with one inverse per iteration instead of one per
+/// member ([`Eval::chain_force`]). Built at each commit from the members' frozen laws
+/// ([`History::take`]).
 #[derive(Debug, Clone, Copy)]
 pub struct FrozenChain {
     /// the straight members' plastic sets and compliances, summed
@@ -169,10 +170,22 @@ impl History {
         self.modes.copy_from_slice(&end.modes);
     }
 
-    /// A copy for the output samples, which are ordinary evaluations: without the frozen
+    /// A copy for the output samples, evaluations with trial states: without the frozen
     /// chains, which only the stages use (so less to copy for a sampler aside).
     pub fn for_samples(&self) -> History {
-        History { chains: Vec::new(), ..self.clone() }
+        let History { leaves, node_force, series, modes, prep, chains: _, prep_count, preparations, kink_min_change, frozen_slack } = self;
+        History {
+            leaves: leaves.clone(),
+            node_force: node_force.clone(),
+            series: series.clone(),
+            modes: modes.clone(),
+            prep: prep.clone(),
+            chains: Vec::new(),
+            prep_count: prep_count.clone(),
+            preparations: *preparations,
+            kink_min_change: *kink_min_change,
+            frozen_slack: *frozen_slack,
+        }
     }
 
     /// `*self = o.for_samples()` in the buffers `self` has (a sampler aside gets a history per
@@ -191,6 +204,7 @@ impl History {
             }
         }
         self.preparations = *preparations;
+        self.chains.clear();
         self.kink_min_change = *kink_min_change;
         self.frozen_slack = *frozen_slack;
     }
@@ -894,6 +908,11 @@ mod tests {
     /// flowing), the frozen laws' pieces of curve ending at the knots that bend it by more
     /// than `kinks` (0: every knot; the curve's bends are 17 to 37 %).
     fn chain(u: f64, kinks: f64) -> (Model, Layout, History, Vec<f64>) {
+        chain_along(&[(u, 2.0)], kinks)
+    }
+
+    /// [`chain`], committed at each (compression u, speed of the rear car) of `path` in turn.
+    fn chain_along(path: &[(f64, f64)], kinks: f64) -> (Model, Layout, History, Vec<f64>) {
         let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
         let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
         let unload = load.iter().map(|f| 0.3 * f).collect();
@@ -914,22 +933,25 @@ mod tests {
         let lay = Layout::of(&m);
         let mut h = History::initial(&m, kinks, 1e-9);
         let mut y = vec![0.0; lay.len];
-        y[lay.v] = 2.0;
-        y[lay.u] = u;
         let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
-        // committed there, and settled (a tube that triggers drops to its plateau)
-        for _ in 0..3 {
-            rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
-            h.take(&m, &out);
+        for &(u, v) in path {
+            y[lay.u] = u;
+            y[lay.v] = v;
+            // committed there, and settled (a tube that triggers drops to its plateau)
+            for _ in 0..3 {
+                rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+                h.take(&m, &out);
+            }
         }
         (m, lay, h, y)
     }
 
     /// A stage evaluation writes no trial states of the members of a chain, yet gives the same
     /// derivative and marks the same frozen members as out of their range: on the rubber's
-    /// loading curve (a chain of frozen laws, solved as one, on the frozen laws and on the
-    /// ordinary ones: to rounding), and with the tube flowing (no chain: bit for bit; the
-    /// series solve ends at its jump).
+    /// loading curve, on its neutral line and in tension (a chain of frozen laws, solved as
+    /// one, on the frozen laws and on the ordinary ones: to rounding; on a line, the rubber is
+    /// one of the chain's lines, left below its range as well as above), and with the tube
+    /// flowing (no chain: bit for bit; the series solve ends at its jump).
     #[test]
     fn a_stage_gives_the_derivative_of_a_full_evaluation_without_the_states() {
         use crate::element::{branch, flag};
@@ -939,8 +961,20 @@ mod tests {
         let (mw, layw, hw, yw) = chain(0.02, 0.5);
         let (mf, layf, hf, yf) = chain(0.2, 0.0);
         assert!(hf.leaves[1].flags & flag::TRIGGERED != 0 && hf.leaves[1].branch == branch::PLASTIC, "{:?}", hf.leaves[1]);
+        // loaded to 18.1 mm of the rubber (90.7 kN), then back by 0.1 mm of the cars (86.8 kN):
+        // on the neutral line (k_eq 2e8) from 18.14 mm, which meets the unloading curve at
+        // 17.82 mm (about 1.5 mm of the cars further back, the chain's stiffness being
+        // 3.9e7 N/m) and the loading curve at its anchor (0.1 mm of the cars forward)
+        let (mn, layn, hn, yn) = chain_along(&[(0.02, 2.0), (0.0199, -0.1)], 0.0);
+        assert_eq!(hn.leaves[0].branch, branch::NEUTRAL);
+        // pulled 2 mm apart: the rubber in tension (k 5e8) until it is back at 0
+        let (mt, layt, ht, yt) = chain_along(&[(-0.002, -0.1)], 0.0);
+        assert_eq!(ht.leaves[0].branch, branch::TENSION);
         let root = m.interfaces[0].root;
         assert!(h.chains[root].is_some() && hw.chains[root].is_some() && hf.chains[root].is_none());
+        for hl in [&hn, &ht] {
+            assert!(hl.chains[root].is_some_and(|ch| ch.curved.is_none()), "the rubber's line is one of the chain's lines");
+        }
         // a little further along the loading curve (inside its piece), then beyond its next
         // knot; across knots of a piece; beyond the tube's trigger (its line leaves its range)
         let cases = [
@@ -949,6 +983,14 @@ mod tests {
             (&mw, &layw, &hw, &yw, 3e-2, [false, false, false]),
             (&mw, &layw, &hw, &yw, 0.2, [true, true, false]),
             (&mf, &layf, &hf, &yf, 1e-3, [false, false, false]),
+            // along the neutral line both ways, then off it below and above
+            (&mn, &layn, &hn, &yn, -1e-3, [false, false, false]),
+            (&mn, &layn, &hn, &yn, 5e-5, [false, false, false]),
+            (&mn, &layn, &hn, &yn, -3e-3, [true, false, false]),
+            (&mn, &layn, &hn, &yn, 1e-3, [true, false, false]),
+            // further in tension, then back into compression
+            (&mt, &layt, &ht, &yt, -1e-3, [false, false, false]),
+            (&mt, &layt, &ht, &yt, 5e-3, [true, false, false]),
         ];
         for (m, lay, h, y0, du, leaves) in cases {
             let mut y = y0.clone();
@@ -971,7 +1013,7 @@ mod tests {
                 assert_eq!(b.left, leaves.map(|l| frozen && l), "du {du} frozen {frozen}");
                 // the stage did not write the members' states
                 assert_eq!(b.leaves[0].d, 0.0);
-                assert!(a.leaves[0].d > 0.0);
+                assert!(a.leaves[0].d != 0.0);
                 if h.leaves[1].branch == branch::PLASTIC {
                     assert_eq!(a.jump[0], Some(1), "the flowing tube takes the jump");
                 }
