@@ -881,7 +881,7 @@ pub fn rhs_part(
         let car = &m.cars[j];
         let fc = out.car_accel[j];
         let v = y[lay.v + j];
-        let (mode, ff) = car_mode(m, h, j, fc, v);
+        let (mode, ff) = if car.friction.is_some() { car_mode(m, h, j, fc, v) } else { (Mode::Free, 0.0) };
         out.modes[j] = mode;
         out.friction_force[j] = ff;
         let a = if mode == Mode::Stuck { 0.0 } else { (fc + ff) / car.mass };
