@@ -1322,7 +1322,8 @@ impl Rubber {
                 let range = if c.branch == branch::LOADING { (hc, xs[hi].min(self.stroke)) } else { (xs[lo].max(0.0), hc) };
                 // a flat stretch (a force held over a range of deflection) has no inverse to
                 // continue: such a piece keeps the ordinary law
-                (range, (lo as u32, hi as u32), (lo..hi).all(|i| curve.seg_slope(i) > 0.0))
+                let rising = if (lo, hi) == (0, xs.len() - 1) { curve.rising() } else { (lo..hi).all(|i| curve.seg_slope(i) > 0.0) };
+                (range, (lo as u32, hi as u32), rising)
             }
             Some(FrozenRubber::Line { .. }) => {
                 let range = match c.branch {
@@ -1342,6 +1343,9 @@ impl Rubber {
     fn frozen_piece(&self, curve: &Table, c: &LeafState, min_change: f64) -> (usize, usize) {
         let bend = curve.bends();
         let n = bend.len();
+        if curve.max_bend() <= min_change {
+            return (0, n - 1);
+        }
         let s = curve.seg(c.d.clamp(0.0, self.stroke));
         let lo = (1..=s).rev().find(|&i| bend[i] > min_change).unwrap_or(0);
         let hi = (s + 1..n - 1).find(|&i| bend[i] > min_change).unwrap_or(n - 1);

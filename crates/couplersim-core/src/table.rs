@@ -43,8 +43,11 @@ pub struct Table {
     /// search hints: 1 / mean knot step in x and in y
     inv_dx: f64,
     inv_dy: f64,
-    /// relative change of slope at each knot (0 at the two ends, whose segments extrapolate)
+    /// relative change of slope at each knot (0 at the two ends, whose segments extrapolate),
+    /// the largest of them, and whether every segment rises
     bend: Vec<f64>,
+    max_bend: f64,
+    rising: bool,
 }
 
 /// Relative change between two slopes: |b − a| / max(|a|, |b|) (0 when equal).
@@ -94,7 +97,9 @@ impl Table {
             bend[i] = slope_change(k[i - 1], k[i]);
         }
         let (inv_dx, inv_dy) = (inv_mean_step(&x), inv_mean_step(&y));
-        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend })
+        let max_bend = bend.iter().fold(0.0, |a: f64, &b| a.max(b));
+        let rising = k.iter().all(|&k| k > 0.0);
+        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend, max_bend, rising })
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -113,6 +118,19 @@ impl Table {
     /// Relative change of slope at each knot (see [`slope_change`]; 0 at the ends).
     pub fn bends(&self) -> &[f64] {
         &self.bend
+    }
+
+    /// The largest of [`Table::bends`]: a curve bent less than a threshold everywhere has no
+    /// kink to look for.
+    #[inline]
+    pub fn max_bend(&self) -> f64 {
+        self.max_bend
+    }
+
+    /// Does every segment rise (a positive slope)?
+    #[inline]
+    pub fn rising(&self) -> bool {
+        self.rising
     }
 
     /// Index of the piece of the curve holding x between the kinks, the knots where the slope
@@ -564,6 +582,24 @@ mod tests {
             assert!((m.velocity_for_force(0.03, f) - v).abs() < 1e-12, "v = {v}");
         }
         assert!((m.static_energy(0.1) - 1.5).abs() < 1e-14);
+    }
+
+    /// The largest bend and whether the curve rises everywhere, kept with the table, are those
+    /// of its knots and segments.
+    #[test]
+    fn max_bend_and_rising_are_those_of_the_knots() {
+        let t = |x: &[f64], y: &[f64]| Table::new(x.to_vec(), y.to_vec(), "t").unwrap();
+        for (tab, bend, rising) in [
+            (t(&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0]), 0.0, true),
+            (t(&[0.0, 1.0, 2.0, 3.0], &[0.0, 1.0, 3.0, 4.0]), 0.5, true),
+            (t(&[0.0, 1.0, 2.0, 3.0], &[0.0, 1.0, 1.0, 2.0]), 1.0, false),
+            (t(&[0.0, 1.0], &[2.0, 1.0]), 0.0, false),
+        ] {
+            assert_eq!(tab.max_bend(), tab.bends().iter().cloned().fold(0.0, f64::max));
+            assert_eq!(tab.max_bend(), bend);
+            assert_eq!(tab.rising(), rising);
+            assert_eq!(tab.rising(), (0..tab.xs().len() - 1).all(|i| tab.seg_slope(i) > 0.0));
+        }
     }
 
     #[test]
