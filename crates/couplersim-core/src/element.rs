@@ -1322,7 +1322,7 @@ impl Rubber {
                 let range = if c.branch == branch::LOADING { (hc, xs[hi].min(self.stroke)) } else { (xs[lo].max(0.0), hc) };
                 // a flat stretch (a force held over a range of deflection) has no inverse to
                 // continue: such a piece keeps the ordinary law
-                let rising = if (lo, hi) == (0, xs.len() - 1) { curve.rising() } else { (lo..hi).all(|i| curve.seg_slope(i) > 0.0) };
+                let rising = if (lo, hi) == (0, xs.len() - 1) { curve.is_increasing() } else { (lo..hi).all(|i| curve.seg_slope(i) > 0.0) };
                 (range, (lo as u32, hi as u32), rising)
             }
             Some(FrozenRubber::Line { .. }) => {

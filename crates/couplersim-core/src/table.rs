@@ -44,10 +44,11 @@ pub struct Table {
     inv_dx: f64,
     inv_dy: f64,
     /// relative change of slope at each knot (0 at the two ends, whose segments extrapolate),
-    /// the largest of them, and whether every segment rises
+    /// and the largest of them
     bend: Vec<f64>,
     max_bend: f64,
-    rising: bool,
+    /// every segment rises ([`Table::is_increasing`])
+    increasing: bool,
 }
 
 /// Relative change between two slopes: |b − a| / max(|a|, |b|) (0 when equal).
@@ -98,8 +99,8 @@ impl Table {
         }
         let (inv_dx, inv_dy) = (inv_mean_step(&x), inv_mean_step(&y));
         let max_bend = bend.iter().fold(0.0, |a: f64, &b| a.max(b));
-        let rising = k.iter().all(|&k| k > 0.0);
-        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend, max_bend, rising })
+        let increasing = k.iter().all(|&k| k > 0.0);
+        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend, max_bend, increasing })
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -125,12 +126,6 @@ impl Table {
     #[inline]
     pub fn max_bend(&self) -> f64 {
         self.max_bend
-    }
-
-    /// Does every segment rise (a positive slope)?
-    #[inline]
-    pub fn rising(&self) -> bool {
-        self.rising
     }
 
     /// Index of the piece of the curve holding x between the kinks, the knots where the slope
@@ -197,8 +192,10 @@ impl Table {
     pub fn is_nondecreasing(&self) -> bool {
         self.y.windows(2).all(|w| w[1] >= w[0])
     }
+    /// Does every segment rise (a positive slope)?
+    #[inline]
     pub fn is_increasing(&self) -> bool {
-        self.y.windows(2).all(|w| w[1] > w[0])
+        self.increasing
     }
 
     /// Smallest x >= x0 with y(x) >= target, or None when the curve (including the
@@ -587,7 +584,7 @@ mod tests {
     /// The largest bend and whether the curve rises everywhere, kept with the table, are those
     /// of its knots and segments.
     #[test]
-    fn max_bend_and_rising_are_those_of_the_knots() {
+    fn max_bend_and_increasing_are_those_of_the_knots() {
         let t = |x: &[f64], y: &[f64]| Table::new(x.to_vec(), y.to_vec(), "t").unwrap();
         for (tab, bend, rising) in [
             (t(&[0.0, 1.0, 2.0], &[0.0, 1.0, 2.0]), 0.0, true),
@@ -597,8 +594,8 @@ mod tests {
         ] {
             assert_eq!(tab.max_bend(), tab.bends().iter().cloned().fold(0.0, f64::max));
             assert_eq!(tab.max_bend(), bend);
-            assert_eq!(tab.rising(), rising);
-            assert_eq!(tab.rising(), (0..tab.xs().len() - 1).all(|i| tab.seg_slope(i) > 0.0));
+            assert_eq!(tab.is_increasing(), rising);
+            assert_eq!(tab.is_increasing(), (0..tab.xs().len() - 1).all(|i| tab.seg_slope(i) > 0.0));
         }
     }
 
