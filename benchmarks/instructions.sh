@@ -6,7 +6,9 @@
 # commit, built in a temporary worktree, side by side). Needs valgrind and the .venv of
 # scripts/setup.sh (to write the model); about 1 min per commit. Where the output samples are
 # evaluated on a thread of their own (`simulate`), "stepping thread" is the count of the thread
-# that takes the steps alone: the run's critical path on a machine of two cores.
+# that takes the steps alone: the run's critical path on a machine of two cores. Valgrind runs
+# the threads one at a time, so how the samples left at the end are split between the two, and
+# with it this count, moves by a few percent from run to run; the other counts do not.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 command -v valgrind > /dev/null || { echo "instructions.sh: valgrind is not installed (Debian: apt-get install valgrind)" >&2; exit 1; }

@@ -94,7 +94,6 @@ pub struct Summary {
     pub cars: Vec<CarSummary>,
 }
 
-/// Time series, row-major (sample × item).
 /// Names of the time series of a [`SimResult`] (its field names), in the order of
 /// [`SimResult::series_mut`].
 pub const SERIES: [&str; 19] = [
@@ -119,6 +118,7 @@ pub const SERIES: [&str; 19] = [
     "e_balance_error",
 ];
 
+/// Time series, row-major (sample × item).
 #[derive(Debug, Clone, Default)]
 pub struct SimResult {
     pub time: Vec<f64>,
