@@ -128,11 +128,16 @@ pub struct Prepared {
     /// rubber: the branch for extension [0] and compression [1] from the committed state
     rub: [RubberPrep; 2],
     /// rubber on a curve: the knots that bound the piece of it holding the committed state
-    /// ([`Element::prepare_frozen`])
+    /// ([`Element::prepare_frozen`]); moving hydraulic buffer: those of its map's strokes
     piece: (u32, u32),
+    /// stroking hydraulic buffer: the knots of its map's velocities that bound the piece
+    rows: (u32, u32),
     /// rubber: the deflections over which the frozen law equals the ordinary one (widened by
-    /// the slack of [`Element::prepare_frozen`])
+    /// the slack of [`Element::prepare_frozen`]); moving hydraulic buffer: the strokes
     frozen_range: (f64, f64),
+    /// moving hydraulic buffer: the stroke rates over which its frozen law is the ordinary one
+    /// (with the slack)
+    rate_range: (f64, f64),
     /// whether the element has a frozen law in this state ([`Element::can_freeze`])
     freezable: bool,
     /// an element whose committed regime is a straight line (a spring, an unbroken bolt, a
@@ -560,7 +565,8 @@ impl Element {
             Element::Tube { .. } => eq(a.p, b.p) && a.flags == b.flags && a.branch == b.branch,
             Element::Body { .. } => eq(a.max_d, b.max_d) && a.branch == b.branch,
             Element::Bolt { .. } => a.flags == b.flags,
-            Element::LinearSpring { .. } | Element::Gap { .. } | Element::Crush { .. } | Element::LinearDamper { .. } | Element::QuadraticDamper { .. } | Element::Hydraulic { .. } => true,
+            Element::Hydraulic { .. } => eq(a.d, b.d) && eq(a.rate, b.rate) && a.branch == b.branch,
+            Element::LinearSpring { .. } | Element::Gap { .. } | Element::Crush { .. } | Element::LinearDamper { .. } | Element::QuadraticDamper { .. } => true,
         }
     }
 
@@ -573,6 +579,15 @@ impl Element {
             p.line = Some(line);
             p.frozen_range = (lo - slack, hi + slack);
             p.freezable = true;
+        }
+        if let Element::Hydraulic { map, .. } = self {
+            if let Some((strokes, rows, rates)) = hydraulic_frozen_law(map, c, min_change) {
+                p.piece = (strokes.0 as u32, strokes.1 as u32);
+                p.rows = (rows.0 as u32, rows.1 as u32);
+                p.frozen_range = (map.strokes[strokes.0] - slack, map.strokes[strokes.1] + slack);
+                p.rate_range = (rates.0 - slack, rates.1 + slack);
+                p.freezable = true;
+            }
         }
         if let Element::Rubber(r) = self {
             let ((lo, hi), piece, freezable) = r.frozen_law(c, &p, min_change);
@@ -1129,6 +1144,34 @@ impl Element {
         }
     }
 
+    /// Rate at deflection `s` and force `f` of the law continued in the committed regime of a
+    /// rate element (`k_c` from [`Element::prepare_frozen`]): a hydraulic buffer that strokes
+    /// or returns keeps to the piece of its map that holds its committed state, continued
+    /// smoothly beyond it and beyond its end stops (see [`ForceMap::piece_velocity_for_force`]),
+    /// and to its direction. Equal to [`Element::velocity_for_force`] while the buffer stays in
+    /// that regime ([`Element::frozen_rate_holds`]), as a rubber's frozen law is to its
+    /// ordinary one. None where the element has no such continuation.
+    #[inline]
+    pub fn frozen_velocity(&self, c: &LeafState, k_c: &Prepared, s: f64, f: f64) -> Option<f64> {
+        match self {
+            Element::Hydraulic { map, c_ret } if k_c.freezable => {
+                let strokes = (k_c.piece.0 as usize, k_c.piece.1 as usize);
+                Some(if c.branch == branch::STROKING {
+                    map.piece_velocity_for_force(strokes, (k_c.rows.0 as usize, k_c.rows.1 as usize), s, f)
+                } else {
+                    (f - map.piece_static_force(strokes, s)) / c_ret
+                })
+            }
+            _ => None,
+        }
+    }
+
+    /// Is [`Element::frozen_velocity`] at deflection `s` and rate `v` still the ordinary law?
+    #[inline]
+    pub fn frozen_rate_holds(k_c: &Prepared, s: f64, v: f64) -> bool {
+        k_c.frozen_range.0 <= s && s <= k_c.frozen_range.1 && k_c.rate_range.0 <= v && v <= k_c.rate_range.1
+    }
+
     /// Is the rate element of committed state `c` at rest (a hydraulic buffer against its end
     /// stop, below its breakaway force)?
     #[inline]
@@ -1153,6 +1196,26 @@ impl Element {
             _ => (branch::ELASTIC, 0),
         }
     }
+}
+
+/// The frozen law of a hydraulic buffer that strokes or returns faster than
+/// [`REVERSAL_DEADBAND`] (slower it creeps, which counts as at rest) within the tabulated
+/// strokes and velocities: the knots (lo, hi) of the piece of its map's strokes and
+/// velocities (between kinks of `min_change`, see [`Element::regime`]) that hold the
+/// committed state, and the rates over which the regime lasts: up to the piece's velocity
+/// bounds while stroking (the velocity knots do not matter while returning, at v < 0).
+fn hydraulic_frozen_law(map: &ForceMap, c: &LeafState, min_change: f64) -> Option<((usize, usize), (usize, usize), (f64, f64))> {
+    let (strokes, rows) = match c.branch {
+        branch::STROKING if c.rate > REVERSAL_DEADBAND => map.piece(c.d, c.rate, min_change)?,
+        branch::RETURNING if c.rate < -REVERSAL_DEADBAND => map.piece(c.d, 0.0, min_change)?,
+        _ => return None,
+    };
+    let rates = if c.branch == branch::STROKING {
+        (map.velocities[rows.0].max(REVERSAL_DEADBAND), map.velocities[rows.1])
+    } else {
+        (f64::NEG_INFINITY, -REVERSAL_DEADBAND)
+    };
+    Some((strokes, rows, rates))
 }
 
 /// First p >= p0 where the elastic line k·(d − p) meets or falls below Y(p). None when it
@@ -1346,10 +1409,7 @@ impl Rubber {
         if curve.max_bend() <= min_change {
             return (0, n - 1);
         }
-        let s = curve.seg(c.d.clamp(0.0, self.stroke));
-        let lo = (1..=s).rev().find(|&i| bend[i] > min_change).unwrap_or(0);
-        let hi = (s + 1..n - 1).find(|&i| bend[i] > min_change).unwrap_or(n - 1);
-        (lo, hi)
+        crate::table::kink_piece(bend, curve.seg(c.d.clamp(0.0, self.stroke)), min_change)
     }
 
     /// The curve the force follows on `branch` (loading or unloading), if any.

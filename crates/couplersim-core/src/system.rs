@@ -334,10 +334,7 @@ impl<'a> Eval<'a> {
                 let leaf = &self.m.leaves[l];
                 if let Some(q) = leaf.work_index {
                     let f = leaf.element.rate_force(d, rate);
-                    let (br, fl) = leaf.element.rate_branch(d, rate);
-                    let c = &self.h.leaves[l];
-                    self.out.leaves[l] = LeafState { d, f, rate, branch: br, flags: c.flags | fl, max_d: c.max_d.max(d), ..*c };
-                    self.dw[q] = f * rate;
+                    self.rate_state(l, q, d, rate, f);
                     f
                 } else if let Some(f) = self.frozen_trial(l, d, rate) {
                     f
@@ -374,10 +371,20 @@ impl<'a> Eval<'a> {
                     let (f, bracket, dc_at_f) = self.series_force(n, statics, d - offset, dc)?;
                     let mut rate_static = rate;
                     for &(child, j) in rates.iter() {
-                        let v = self.rate_for_force(child, self.s[j], f)?;
+                        let (v, frozen) = self.rate_for_force(child, self.s[j], f)?;
                         self.ds[j] = v;
                         rate_static -= v;
-                        self.force(child, self.s[j], v)?;
+                        match (frozen, &self.m.nodes[child]) {
+                            // a frozen law carries the chain's force (the ordinary law at the
+                            // same rate differs outside the regime: the work rate would kink)
+                            (true, &Node::Leaf(l)) if let Some(q) = self.m.leaves[l].work_index => {
+                                self.rate_state(l, q, self.s[j], v, f);
+                                self.out.node_force[child] = f;
+                            }
+                            _ => {
+                                self.force(child, self.s[j], v)?;
+                            }
+                        }
                     }
                     if self.states || !self.frozen_left(statics, f, dc, dc_at_f)? {
                         self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
@@ -632,10 +639,30 @@ impl<'a> Eval<'a> {
         Ok(best.0)
     }
 
-    /// Deflection rate of a rate member of a series at deflection s carrying force f.
-    fn rate_for_force(&mut self, n: usize, s: f64, f: f64) -> Result<f64> {
+    /// The trial state of rate leaf `l` (work quadrature `q`) at deflection d and rate `rate`
+    /// carrying force f, and its work rate.
+    #[inline]
+    fn rate_state(&mut self, l: usize, q: usize, d: f64, rate: f64, f: f64) {
+        let el = &self.m.leaves[l].element;
+        let (br, fl) = el.rate_branch(d, rate);
+        let c = &self.h.leaves[l];
+        self.out.leaves[l] = LeafState { d, f, rate, branch: br, flags: c.flags | fl, max_d: c.max_d.max(d), ..*c };
+        self.dw[q] = f * rate;
+    }
+
+    /// Deflection rate of a rate member of a series at deflection s carrying force f, and
+    /// whether it follows its frozen law ([`crate::element::Element::frozen_velocity`]).
+    fn rate_for_force(&mut self, n: usize, s: f64, f: f64) -> Result<(f64, bool)> {
         if let Node::Leaf(l) = &self.m.nodes[n] {
             let (l, el) = (*l, &self.m.leaves[*l].element);
+            if self.frozen {
+                if let Some(v) = el.frozen_velocity(&self.h.leaves[l], &self.h.prep[l], s, f) {
+                    if !Element::frozen_rate_holds(&self.h.prep[l], s, v) {
+                        self.mark_left(l);
+                    }
+                    return Ok((v, true));
+                }
+            }
             let v = el.velocity_for_force(s, f);
             if self.frozen && v != 0.0 && el.rests(&self.h.leaves[l]) {
                 // the frozen law of an element committed at rest: it stays at rest. Otherwise
@@ -645,9 +672,9 @@ impl<'a> Eval<'a> {
                 if v.abs() > crate::element::REVERSAL_DEADBAND {
                     self.mark_left(l);
                 }
-                return Ok(0.0);
+                return Ok((0.0, false));
             }
-            return Ok(v);
+            return Ok((v, false));
         }
         let r = solve_increasing(
             |v| match self.force(n, s, v) {
@@ -663,7 +690,7 @@ impl<'a> Eval<'a> {
         if !r.converged {
             return Err(self.fail());
         }
-        Ok(r.x)
+        Ok((r.x, false))
     }
 }
 
@@ -944,6 +971,93 @@ mod tests {
             }
         }
         (m, lay, h, y)
+    }
+
+    /// Two cars joined by a spring (5e7 N/m) and a hydraulic buffer in series, the buffer's
+    /// map kinked at 50 mm of stroke and at 1 m/s (see the element tests' `hydraulic_kinked`),
+    /// committed with the spring compressed to `force` at `stroke` of the buffer.
+    fn hydraulic_chain(stroke: f64, force: f64) -> (Model, Layout, History, Vec<f64>) {
+        let assembly = NodeSpec::Series(vec![
+            el("spring", ElementKind::LinearSpring { k: 5e7 }),
+            el(
+                "hydraulic",
+                ElementKind::HydraulicBuffer {
+                    stroke: vec![0.0, 0.05, 0.1],
+                    velocity: vec![0.0, 1.0, 2.0],
+                    force: vec![vec![50e3, 60e3, 100e3], vec![150e3, 170e3, 250e3], vec![250e3, 280e3, 450e3]],
+                    return_damping: 1e5,
+                    extrapolation: crate::element::Extrapolation::Quadratic,
+                },
+            ),
+        ]);
+        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
+        let spec = ModelSpec {
+            name: "hydraulic".into(),
+            gravity: 9.81,
+            cars: vec![car("a", 2.0), car("b", 0.0)],
+            friction: Default::default(),
+            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
+        };
+        let m = Model::compile(&spec).unwrap();
+        let lay = Layout::of(&m);
+        let mut h = History::initial(&m, 0.05, 0.0);
+        let mut y = vec![0.0; lay.len];
+        y[lay.v] = 2.0;
+        y[lay.s] = stroke;
+        y[lay.u] = stroke + force / 5e7;
+        let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
+        rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+        h.take(&m, &out);
+        (m, lay, h, y)
+    }
+
+    /// A stage follows a moving hydraulic buffer's frozen law: the derivative of a full
+    /// evaluation while the buffer stays in its regime, work rate included; beyond it the
+    /// buffer is marked as left, and its work rate is still the chain's force times its
+    /// frozen rate (the ordinary law's force at that rate kinks with the map).
+    #[test]
+    fn a_stage_follows_a_moving_hydraulic_buffers_frozen_law() {
+        use crate::element::branch;
+        // 20 mm of stroke, 106 kN: stroking at 0.5 m/s (F0 = 54, F1 = 158 kN there); returning
+        // at 70 mm under 56 kN (F0 = 76 kN): −0.2 m/s
+        let (ms, lay, hs, ys) = hydraulic_chain(0.02, 106e3);
+        let (mr, _, hr, yr) = hydraulic_chain(0.07, 56e3);
+        let hyd = 1;
+        assert_eq!((hs.leaves[hyd].branch, hr.leaves[hyd].branch), (branch::STROKING, branch::RETURNING));
+        assert!((hs.leaves[hyd].rate - 0.5).abs() < 1e-12 && (hr.leaves[hyd].rate + 0.2).abs() < 1e-12);
+        // (spring compression added, stroke added, whether the stage leaves the regime)
+        let cases = [
+            (&ms, &hs, &ys, 0.0, 0.0, false),
+            (&ms, &hs, &ys, 1e-3, 0.01, false),
+            (&ms, &hs, &ys, -0.5e-3, 0.02, false),
+            // past the stroke kink at 50 mm; pushed past 1 m/s; below the static force
+            (&ms, &hs, &ys, 0.0, 0.04, true),
+            (&ms, &hs, &ys, 1.5e-3, 0.0, true),
+            (&ms, &hs, &ys, -1.2e-3, 0.0, true),
+            (&mr, &hr, &yr, 0.2e-3, -0.01, false),
+            // back past the kink at 50 mm; stroking again
+            (&mr, &hr, &yr, 0.0, -0.03, true),
+            (&mr, &hr, &yr, 1e-3, 0.0, true),
+        ];
+        for (m, h, y0, dc, ds, left) in cases {
+            let mut y = y0.clone();
+            y[lay.s] += ds;
+            y[lay.u] += ds + dc;
+            let (mut full, mut stage) = (vec![0.0; lay.len], vec![0.0; lay.len]);
+            let (mut a, mut b) = (Scratch::new(m), Scratch::new(m));
+            rhs_with(m, &lay, h, 0.0, &y, &mut full, &mut a, true, false).unwrap();
+            rhs_with(m, &lay, h, 0.0, &y, &mut stage, &mut b, false, true).unwrap();
+            assert_eq!(b.left[hyd], left, "dc {dc} ds {ds}");
+            // the work rate of the buffer: the spring's force times the stroke rate
+            let f = 5e7 * (y[lay.u] - y[lay.s]);
+            assert!((stage[lay.w_rate] - f * stage[lay.s]).abs() <= 1e-9 * f.abs(), "dc {dc} ds {ds}");
+            if !left {
+                for i in 0..lay.w_iface {
+                    let (x, z) = (full[i], stage[i]);
+                    assert!((x - z).abs() <= 1e-12 * x.abs().max(1e-9), "dc {dc} ds {ds}: component {i}: {x} vs {z}");
+                }
+            }
+        }
     }
 
     /// A stage evaluation writes no trial states of the members of a chain, yet gives the same

@@ -67,6 +67,17 @@ pub fn kinks_before(bend: &[f64], upto: usize, min_change: f64) -> u32 {
     bend[..upto.min(bend.len())].iter().filter(|&&b| b > min_change).count() as u32
 }
 
+/// The knots (lo, hi) that bound the piece between kinks (the knots of `bend` above
+/// `min_change`) holding segment `seg`: the nearest kink at or below knot `seg` and the
+/// nearest above it, else the ends.
+#[inline]
+pub fn kink_piece(bend: &[f64], seg: usize, min_change: f64) -> (usize, usize) {
+    let n = bend.len();
+    let lo = (1..=seg).rev().find(|&i| bend[i] > min_change).unwrap_or(0);
+    let hi = (seg + 1..n - 1).find(|&i| bend[i] > min_change).unwrap_or(n - 1);
+    (lo, hi)
+}
+
 impl Table {
     pub fn new(x: Vec<f64>, y: Vec<f64>, path: &str) -> Result<Self> {
         if x.len() != y.len() {
@@ -461,6 +472,50 @@ impl ForceMap {
 
     pub fn max_stroke(&self) -> f64 {
         *self.strokes.last().unwrap()
+    }
+
+    /// The piece of the map between kinks (see [`ForceMap::kink_cell`]) that holds (s, v):
+    /// the knots that bound it in stroke and in velocity, (lo, hi) each. None outside the
+    /// tabulated strokes and velocities (where the map holds or extends its end values).
+    pub fn piece(&self, s: f64, v: f64, min_change: f64) -> Option<((usize, usize), (usize, usize))> {
+        let (n, m) = (self.strokes.len(), self.velocities.len());
+        if !(self.strokes[0] <= s && s <= self.strokes[n - 1] && 0.0 <= v && v <= self.velocities[m - 1]) {
+            return None;
+        }
+        let (i, j) = self.cell(s, v);
+        Some((kink_piece(&self.stroke_bend, (i.max(1) - 1).min(n - 2), min_change), kink_piece(&self.velocity_bend, (j.max(1) - 1).min(m - 2), min_change)))
+    }
+
+    /// The stroke cell of s among the knots `strokes` (lo, hi), and where s lies in it, as a
+    /// fraction not bounded to [0, 1]: the cells at the ends of the piece extend beyond it.
+    #[inline]
+    fn piece_weights(&self, strokes: (usize, usize), s: f64) -> (usize, f64) {
+        let i = (walk_partition(&self.strokes, self.inv_ds, s, |k| k <= s).max(1) - 1).clamp(strokes.0, strokes.1 - 1);
+        (i, (s - self.strokes[i]) / (self.strokes[i + 1] - self.strokes[i]))
+    }
+
+    /// [`ForceMap::static_force`] on the piece of strokes `strokes` (knots lo, hi), its end
+    /// cells continued linearly beyond it.
+    pub fn piece_static_force(&self, strokes: (usize, usize), s: f64) -> f64 {
+        let (i, t) = self.piece_weights(strokes, s);
+        self.column(0, i, t)
+    }
+
+    /// [`ForceMap::velocity_for_force`] on the piece `strokes` × `rows` (knots lo, hi of each),
+    /// continued beyond it by the cells at its ends, linear in force and in stroke: the same
+    /// inside the piece, and smooth (no knot, no end stop) outside it.
+    pub fn piece_velocity_for_force(&self, strokes: (usize, usize), rows: (usize, usize), s: f64, f: f64) -> f64 {
+        let (i, t) = self.piece_weights(strokes, s);
+        let mut j = rows.0;
+        let mut fa = self.column(j, i, t);
+        loop {
+            let fb = self.column(j + 1, i, t);
+            if f <= fb || j + 1 >= rows.1 {
+                let (va, vb) = (self.velocities[j], self.velocities[j + 1]);
+                return va + (f - fa) / (fb - fa) * (vb - va);
+            }
+            (j, fa) = (j + 1, fb);
+        }
     }
 }
 

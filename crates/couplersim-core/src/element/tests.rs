@@ -911,6 +911,96 @@ fn hydraulic_breakaway_return_and_end_stop() {
     assert_close!(e.velocity_for_force(0.1, 50e3), -0.5);
 }
 
+/// Hydraulic buffer with a kink in stroke: stroke 0, 50, 100 mm; velocity 0, 1, 2 m/s;
+/// F(·, 0) = 50, 60, 100 kN, F(·, 1) = 150, 170, 250 kN, F(·, 2) = 250, 280, 450 kN: the 50 mm
+/// knot bends the map by up to 82 % (slopes 0.6 and 3.4 MN/m at 2 m/s), the 1 m/s knot by up
+/// to 25 % (at 100 mm). Return damping 1e5 N·s/m.
+fn hydraulic_kinked() -> Element {
+    el(ElementKind::HydraulicBuffer {
+        stroke: vec![0.0, 0.05, 0.1],
+        velocity: vec![0.0, 1.0, 2.0],
+        force: vec![vec![50e3, 60e3, 100e3], vec![150e3, 170e3, 250e3], vec![250e3, 280e3, 450e3]],
+        return_damping: 1e5,
+        extrapolation: Extrapolation::Quadratic,
+    })
+}
+
+/// A moving hydraulic buffer's frozen law keeps to the piece of its map (between kinks) that
+/// holds its committed state and to its direction: the ordinary law inside, where the regime
+/// lasts, and the piece's cells continued beyond it (no knot, no end stop).
+#[test]
+fn hydraulic_frozen_law_continues_the_piece_of_its_map() {
+    let e = hydraulic_kinked();
+    let state = |d: f64, rate: f64| {
+        let (branch, flags) = e.rate_branch(d, rate);
+        LeafState { d, rate, branch, flags, ..Default::default() }
+    };
+    // stroking at 20 mm, 0.5 m/s; with kinks of 5 %: the piece is strokes 0–50 mm, 0–1 m/s
+    let c = state(0.02, 0.5);
+    assert_eq!(c.branch, branch::STROKING);
+    let k_c = e.prepare_frozen(&c, 0.05, 0.0);
+    assert!(Element::can_freeze(&k_c));
+    // inside the piece, the ordinary law, and the regime holds exactly where it does not
+    // change (checked against the regime of the ordinary state)
+    for s in [0.0, 0.01, 0.03, 0.049, 0.051, 0.07] {
+        for f in [40e3, 52e3, 80e3, 120e3, 160e3, 175e3, 200e3] {
+            let v = e.velocity_for_force(s, f);
+            let frozen = e.frozen_velocity(&c, &k_c, s, f).unwrap();
+            let same_regime = !e.regime_differs(&c, &state(s, v), Some(0.05));
+            let holds = Element::frozen_rate_holds(&k_c, s, frozen);
+            assert_eq!(holds, same_regime, "s {s} f {f}: v {v}, frozen {frozen}");
+            if holds {
+                assert_close!(frozen, v, 1e-14, 1e-15, "s {s} f {f}");
+            }
+        }
+    }
+    // beyond the stroke kink the first cell goes on: at 70 mm F0 = 50 + 0.2·70 = 64 kN,
+    // F1 = 150 + 0.4·70 = 178 kN, so 121 kN is v = (121 − 64)/(178 − 64) = 0.5 m/s (the ordinary
+    // law, on the cell 50–100 mm: F0 = 76, F1 = 202 kN, gives 45/126 m/s)
+    assert_close!(e.frozen_velocity(&c, &k_c, 0.07, 121e3).unwrap(), 0.5);
+    assert_close!(e.velocity_for_force(0.07, 121e3), 45.0 / 126.0);
+    // beyond the velocity kink the first row's cell goes on: at 20 mm F0 = 54, F1 = 158 kN,
+    // so 262 kN is v = 2 m/s, and out of the regime (the ordinary law gives 2 m/s as well there,
+    // where the map does not bend)
+    assert_close!(e.frozen_velocity(&c, &k_c, 0.02, 262e3).unwrap(), 2.0);
+    assert!(!Element::frozen_rate_holds(&k_c, 0.02, 2.0));
+    // below the static force it keeps stroking (negative rates: the cell continued), where the
+    // ordinary law returns: 44 kN at 20 mm is v = (44 − 54)/(158 − 54)
+    assert_close!(e.frozen_velocity(&c, &k_c, 0.02, 44e3).unwrap(), -10.0 / 104.0);
+    assert_close!(e.velocity_for_force(0.02, 44e3), (44e3 - 54e3) / 1e5);
+    // past the end stop (and before 0) it goes on too, where the ordinary law stops
+    assert!(e.frozen_velocity(&c, &k_c, 0.12, 300e3).unwrap() > 0.0);
+    assert_eq!(e.velocity_for_force(0.12, 300e3), 0.0);
+    // outside the tabulated strokes the ordinary law holds the end columns (the regime does
+    // not change there): the frozen law, which does not, is left
+    assert!(!Element::frozen_rate_holds(&k_c, 0.12, 1.0) && !Element::frozen_rate_holds(&k_c, -0.01, 0.5));
+
+    // returning at 70 mm, −0.2 m/s: F0 continued along its cell 50–100 mm (slope 0.8 MN/m)
+    let r = state(0.07, -0.2);
+    assert_eq!(r.branch, branch::RETURNING);
+    let k_r = e.prepare_frozen(&r, 0.05, 0.0);
+    for (s, f) in [(0.07, 40e3), (0.06, 20e3), (0.09, 90e3)] {
+        assert_close!(e.frozen_velocity(&r, &k_r, s, f).unwrap(), e.velocity_for_force(s, f), 1e-14, 1e-15, "s {s} f {f}");
+        assert!(Element::frozen_rate_holds(&k_r, s, e.velocity_for_force(s, f)));
+    }
+    // at 40 mm (past the kink) F0 = 60 − 0.8·10 = 52 kN: v = (22 − 52)/1e5 = −0.3 m/s; the
+    // ordinary law's F0 there is 58 kN
+    assert_close!(e.frozen_velocity(&r, &k_r, 0.04, 22e3).unwrap(), -0.3);
+    assert!(!Element::frozen_rate_holds(&k_r, 0.04, -0.3));
+    // turning to stroke, or slowing to a creep, ends the regime
+    assert!(!Element::frozen_rate_holds(&k_r, 0.07, 0.1) && !Element::frozen_rate_holds(&k_r, 0.07, -0.5e-4));
+    // at rest, creeping, or beyond the tabulated velocities: no frozen law (the ordinary one
+    // serves)
+    for c in [state(0.0, 0.0), state(0.02, 0.5e-4), state(0.02, -0.5e-4), state(0.02, 2.5)] {
+        let k = e.prepare_frozen(&c, 0.05, 0.0);
+        assert!(!Element::can_freeze(&k) && e.frozen_velocity(&c, &k, 0.02, 100e3).is_none(), "{c:?}");
+    }
+    // a threshold above both bends: the whole map is one piece
+    let whole = e.prepare_frozen(&c, 0.9, 0.0);
+    assert_close!(e.frozen_velocity(&c, &whole, 0.07, 121e3).unwrap(), e.velocity_for_force(0.07, 121e3), 1e-14, 1e-15);
+    assert!(Element::frozen_rate_holds(&whole, 0.07, 1.5));
+}
+
 #[test]
 fn hydraulic_extrapolation_beyond_the_last_velocity() {
     // at 50 mm: F0 = 75 kN, F(1) = 200 kN, F(2) = 350 kN
