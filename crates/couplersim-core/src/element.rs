@@ -140,6 +140,9 @@ pub struct Prepared {
     rate_range: (f64, f64),
     /// whether the element has a frozen law in this state ([`Element::can_freeze`])
     freezable: bool,
+    /// a tube that flows on a flat piece of its plateau: the force it holds there, at any
+    /// deflection (its frozen law; frozen_range holds the deflections over which it flows on)
+    plateau: Option<f64>,
     /// an element whose committed regime is a straight line (a spring, an unbroken bolt, a
     /// tube or a car body below its yield, a rubber on its neutral line, against its solid
     /// block or in tension): its frozen law f = k·(d − p), as (p, k) ([`Element::frozen_line`],
@@ -148,6 +151,12 @@ pub struct Prepared {
 }
 
 impl Prepared {
+    /// The force of a tube's frozen law on a flat piece of its plateau, if it is one.
+    #[inline]
+    pub fn plateau(&self) -> Option<f64> {
+        self.plateau
+    }
+
     /// The frozen law as a straight line, (p, k) with f = k·(d − p), and the smallest and the
     /// largest force at which it is still the ordinary law (see [`Element::frozen_holds`]; the
     /// range widened by the slack of [`Element::prepare_frozen`]); None for any other.
@@ -260,7 +269,10 @@ pub enum Element {
     QuadraticDamper { c: f64 },
     Rubber(Rubber),
     Hydraulic { map: ForceMap, c_ret: f64 },
-    Tube { k: f64, trigger: f64, plateau: Table, stroke: f64 },
+    /// `flow`: the tube's force against its deflection while it flows, d = p + Y(p)/k: the
+    /// plateau's knots moved by their elastic deflection (None where the plateau falls faster
+    /// than k, so that the curve would turn back)
+    Tube { k: f64, trigger: f64, plateau: Table, stroke: f64, flow: Option<Table> },
     Bolt { k: f64, fs: f64, travel: Option<f64>, k_end: f64 },
     Body { curve: Table, k_el: f64 },
 }
@@ -464,7 +476,10 @@ impl ElementKind {
                         format!("the trigger force ({trigger} N) must not be below the plateau's start ({} N)", plateau.eval(0.0)),
                     ));
                 }
-                Element::Tube { k: positive(path, "k", *k)?, trigger, stroke: plateau.x_max(), plateau }
+                let k = positive(path, "k", *k)?;
+                let flow_x = plateau_stroke.iter().zip(plateau_force).map(|(p, y)| p + y / k).collect();
+                let flow = Table::new(flow_x, plateau_force.clone(), &format!("{path}.plateau")).ok();
+                Element::Tube { k, trigger, stroke: plateau.x_max(), plateau, flow }
             }
             ElementKind::ShearBolt { k, shear_force, free_travel, k_end } => {
                 if let Some(t) = free_travel {
@@ -562,7 +577,7 @@ impl Element {
             Element::Rubber(_) => {
                 eq(a.d, b.d) && eq(a.f, b.f) && eq(a.a_d, b.a_d) && eq(a.a_f, b.a_f) && eq(a.hs, b.hs) && a.dir == b.dir && a.flags == b.flags && a.branch == b.branch
             }
-            Element::Tube { .. } => eq(a.p, b.p) && a.flags == b.flags && a.branch == b.branch,
+            Element::Tube { .. } => eq(a.p, b.p) && a.flags == b.flags && a.branch == b.branch && (a.branch != branch::PLASTIC || eq(a.d, b.d)),
             Element::Body { .. } => eq(a.max_d, b.max_d) && a.branch == b.branch,
             Element::Bolt { .. } => a.flags == b.flags,
             Element::Hydraulic { .. } => eq(a.d, b.d) && eq(a.rate, b.rate) && a.branch == b.branch,
@@ -579,6 +594,14 @@ impl Element {
             p.line = Some(line);
             p.frozen_range = (lo - slack, hi + slack);
             p.freezable = true;
+        }
+        if let Element::Tube { plateau, flow: Some(flow), .. } = self {
+            if let Some((piece, flat)) = tube_flow(plateau, flow, c, min_change) {
+                p.piece = piece;
+                p.plateau = flat;
+                p.frozen_range = (c.d - slack, flow.xs()[piece.1 as usize] + slack);
+                p.freezable = true;
+            }
         }
         if let Element::Hydraulic { map, .. } = self {
             if let Some((strokes, rows, rates)) = hydraulic_frozen_law(map, c, min_change) {
@@ -672,7 +695,7 @@ impl Element {
                 s.work = c.work + el(s.f) - el(c.f) + force * (s.p - c.p);
             }
             Element::Rubber(r) => r.trial(c, k_c, s, with_work),
-            Element::Tube { k, trigger, plateau, stroke } => {
+            Element::Tube { k, trigger, plateau, stroke, .. } => {
                 let triggered = c.flags & flag::TRIGGERED != 0;
                 let ftr = k * (d - c.p);
                 let yield_c = k_c.y;
@@ -771,6 +794,8 @@ impl Element {
     pub fn frozen_force(&self, c: &LeafState, k_c: &Prepared, d: f64) -> Option<f64> {
         match self {
             _ if k_c.line.is_some() => k_c.line.map(|(p, k)| k * (d - p)),
+            _ if k_c.plateau.is_some() => k_c.plateau,
+            Element::Tube { flow: Some(flow), .. } if k_c.freezable => Some(flow.piece_eval(k_c.piece, d)),
             Element::Rubber(r) if k_c.freezable => r.frozen_force(c, k_c.piece, d),
             _ => None,
         }
@@ -781,6 +806,10 @@ impl Element {
     pub fn frozen_deflection(&self, c: &LeafState, k_c: &Prepared, f: f64) -> Option<(f64, f64)> {
         match self {
             _ if k_c.line.is_some() => k_c.line.map(|(p, k)| (p + f / k, 1.0 / k)),
+            // a force held at any deflection: its inverse is a jump there (the series that holds
+            // it takes the force directly, see system::Eval::plateau_force)
+            _ if k_c.plateau.is_some() => k_c.plateau.map(|y0| (if f < y0 { -BIG } else if f > y0 { BIG } else { c.d }, f64::INFINITY)),
+            Element::Tube { flow: Some(flow), .. } if k_c.freezable => Some(flow.piece_inverse(k_c.piece, f)),
             Element::Rubber(r) if k_c.freezable => r.frozen_deflection(c, k_c.piece, f),
             _ => None,
         }
@@ -1198,6 +1227,29 @@ impl Element {
     }
 }
 
+/// The frozen law of a tube that flows (committed plastic, short of its end stop): its flow
+/// curve (force against deflection, see [`Element::Tube`]) on the piece of its plateau
+/// (between kinks of `min_change`) that holds the committed plastic stroke, as the knots
+/// (lo, hi) that bound it, and on a flat piece the force Y0 it holds there at any deflection.
+/// While the tube flows on, from its committed deflection up to the end of the piece, its
+/// ordinary law follows the same curve. None on a piece that is neither flat nor rising
+/// throughout (the ordinary law serves).
+fn tube_flow(plateau: &Table, flow: &Table, c: &LeafState, min_change: f64) -> Option<((u32, u32), Option<f64>)> {
+    if c.branch != branch::PLASTIC || c.flags & flag::LIMIT != 0 {
+        return None;
+    }
+    let (lo, hi) = crate::table::kink_piece(plateau.bends(), plateau.seg(c.p), min_change);
+    let ys = flow.ys();
+    let flat = if ys[lo..=hi].iter().all(|&y| y == ys[lo]) {
+        Some(ys[lo])
+    } else if (lo..hi).all(|i| flow.seg_slope(i) > 0.0) {
+        None
+    } else {
+        return None;
+    };
+    Some(((lo as u32, hi as u32), flat))
+}
+
 /// The frozen law of a hydraulic buffer that strokes or returns faster than
 /// [`REVERSAL_DEADBAND`] (slower it creeps, which counts as at rest) within the tabulated
 /// strokes and velocities: the knots (lo, hi) of the piece of its map's strokes and
@@ -1430,36 +1482,13 @@ impl Rubber {
     /// integrator's stages use it, so that the step's interpolant stays accurate up to the
     /// switch and the state there can be taken from it.
     fn frozen_force(&self, c: &LeafState, piece: (u32, u32), d: f64) -> Option<f64> {
-        let curve = self.curve_of(c.branch)?;
-        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
-        let xs = curve.xs();
-        let (a, b) = (xs[lo], xs[hi]);
-        Some(if d < a {
-            curve.eval(a) + curve.seg_slope(lo) * (d - a)
-        } else if d > b {
-            curve.eval(b) + curve.seg_slope(hi - 1) * (d - b)
-        } else {
-            curve.eval(d)
-        })
+        Some(self.curve_of(c.branch)?.piece_eval(piece, d))
     }
 
     /// Inverse of [`Rubber::frozen_force`] and its compliance (every slope of a frozen piece
     /// is positive, [`Rubber::frozen_law`]).
     fn frozen_deflection(&self, c: &LeafState, piece: (u32, u32), f: f64) -> Option<(f64, f64)> {
-        let curve = self.curve_of(c.branch)?;
-        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
-        let xs = curve.xs();
-        let (fa, fb) = (curve.eval(xs[lo]), curve.eval(xs[hi]));
-        let line = |d0: f64, f0: f64, k: f64| (d0 + (f - f0) / k, 1.0 / k);
-        Some(if f < fa {
-            line(xs[lo], fa, curve.seg_slope(lo))
-        } else if f > fb {
-            line(xs[hi], fb, curve.seg_slope(hi - 1))
-        } else {
-            let d = curve.inverse(f).clamp(xs[lo], xs[hi]);
-            let k = curve.slope(d);
-            (d, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
-        })
+        Some(self.curve_of(c.branch)?.piece_inverse(piece, f))
     }
 
     /// The force F at which this rubber's frozen law on a curve, in series with straight lines

@@ -97,7 +97,8 @@ impl FrozenChain {
                     ch.f_max = ch.f_max.min(f_max);
                     ch.slack_force = ch.slack_force.max(k * slack);
                 }
-                None if Element::can_freeze(&prep[l]) && ch.curved.is_none() => ch.curved = Some(l),
+                // (the curved member is a rubber: a flowing tube is none, see Eval::plateau_force)
+                None if Element::can_freeze(&prep[l]) && matches!(m.leaves[l].element, Element::Rubber(_)) && ch.curved.is_none() => ch.curved = Some(l),
                 None => return None,
             }
         }
@@ -368,7 +369,10 @@ impl<'a> Eval<'a> {
                         heap.resize(statics.len(), (0.0, 0.0));
                         &mut heap
                     };
-                    let (f, bracket, dc_at_f) = self.series_force(n, statics, d - offset, dc)?;
+                    let (f, bracket, dc_at_f) = match self.plateau_force(statics, d - offset, dc)? {
+                        Some(f) => (f, (f, f), true),
+                        None => self.series_force(n, statics, d - offset, dc)?,
+                    };
                     let mut rate_static = rate;
                     for &(child, j) in rates.iter() {
                         let (v, frozen) = self.rate_for_force(child, self.s[j], f)?;
@@ -493,6 +497,31 @@ impl<'a> Eval<'a> {
         }
         self.out.series[n] = SeriesMemo { target, slope: root.slope, lo: root.lo, hi: root.hi };
         Ok((root.x, (root.lo, root.hi), dc_at.to_bits() == root.x.to_bits()))
+    }
+
+    /// In a stage, a series one of whose members is a tube held on a flat piece of its plateau
+    /// by its frozen law ([`Prepared::plateau`]): the force is the plateau's, the others'
+    /// deflections are those of their (frozen) laws at it, and the tube takes what remains of
+    /// `target`. Fills `dc` at that force and returns it; None (nothing done) for any other
+    /// series, or outside a stage.
+    fn plateau_force(&mut self, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<f64>> {
+        if !self.frozen {
+            return Ok(None);
+        }
+        let held = statics.iter().enumerate().find_map(|(i, &k)| match self.m.nodes[k] {
+            Node::Leaf(l) => self.h.prep[l].plateau().map(|f| (i, f)),
+            _ => None,
+        });
+        let Some((i, f)) = held else { return Ok(None) };
+        let mut others = 0.0;
+        for (j, &k) in statics.iter().enumerate() {
+            if j != i {
+                dc[j] = self.deflection_fast(k, f)?;
+                others += dc[j].0;
+            }
+        }
+        dc[i] = (target - others, f64::INFINITY);
+        Ok(Some(f))
     }
 
     /// Where the series solve of node `n` for total deflection `target` starts, and its
@@ -1065,7 +1094,7 @@ mod tests {
     /// loading curve, on its neutral line and in tension (a chain of frozen laws, solved as
     /// one, on the frozen laws and on the ordinary ones: to rounding; on a line, the rubber is
     /// one of the chain's lines, left below its range as well as above), and with the tube
-    /// flowing (no chain: bit for bit; the series solve ends at its jump).
+    /// flowing (no chain: bit for bit), flowing on or unloading.
     #[test]
     fn a_stage_gives_the_derivative_of_a_full_evaluation_without_the_states() {
         use crate::element::{branch, flag};
@@ -1097,6 +1126,8 @@ mod tests {
             (&mw, &layw, &hw, &yw, 3e-2, [false, false, false]),
             (&mw, &layw, &hw, &yw, 0.2, [true, true, false]),
             (&mf, &layf, &hf, &yf, 1e-3, [false, false, false]),
+            // the flowing tube held on its plateau by its frozen law, then unloading
+            (&mf, &layf, &hf, &yf, -1e-3, [false, true, false]),
             // along the neutral line both ways, then off it below and above
             (&mn, &layn, &hn, &yn, -1e-3, [false, false, false]),
             (&mn, &layn, &hn, &yn, 5e-5, [false, false, false]),
@@ -1128,7 +1159,9 @@ mod tests {
                 // the stage did not write the members' states
                 assert_eq!(b.leaves[0].d, 0.0);
                 assert!(a.leaves[0].d != 0.0);
-                if h.leaves[1].branch == branch::PLASTIC {
+                // (the ordinary law's series solve ends at the flowing tube's jump; its frozen
+                // law holds the plateau's force)
+                if a.leaves[1].branch == branch::PLASTIC && !frozen {
                     assert_eq!(a.jump[0], Some(1), "the flowing tube takes the jump");
                 }
             }

@@ -185,6 +185,37 @@ impl Table {
         self.k[self.seg(x)]
     }
 
+    /// The curve on the piece between knots `piece` (lo, hi), continued beyond it as the
+    /// straight lines of its end segments: y(x).
+    pub fn piece_eval(&self, piece: (u32, u32), x: f64) -> f64 {
+        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+        let (a, b) = (self.x[lo], self.x[hi]);
+        if x < a {
+            self.eval(a) + self.k[lo] * (x - a)
+        } else if x > b {
+            self.eval(b) + self.k[hi - 1] * (x - b)
+        } else {
+            self.eval(x)
+        }
+    }
+
+    /// Inverse of [`Table::piece_eval`] on a piece whose slopes are all positive: x at y, and
+    /// dx/dy there.
+    pub fn piece_inverse(&self, piece: (u32, u32), y: f64) -> (f64, f64) {
+        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+        let (ya, yb) = (self.eval(self.x[lo]), self.eval(self.x[hi]));
+        let line = |x0: f64, y0: f64, k: f64| (x0 + (y - y0) / k, 1.0 / k);
+        if y < ya {
+            line(self.x[lo], ya, self.k[lo])
+        } else if y > yb {
+            line(self.x[hi], yb, self.k[hi - 1])
+        } else {
+            let x = self.inverse(y).clamp(self.x[lo], self.x[hi]);
+            let k = self.slope(x);
+            (x, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
+        }
+    }
+
     /// Exact integral of the interpolant from x[0] to x.
     pub fn antiderivative(&self, x: f64) -> f64 {
         let i = self.seg(x);

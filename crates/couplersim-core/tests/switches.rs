@@ -89,12 +89,10 @@ fn switches_close_together_are_each_located_at_their_time() {
     }
 }
 
-/// A car into the wall through a spring and a deformation tube: the tube's trigger is located
-/// on the step's interpolant, with no step taken again (the tube's elastic line is its frozen
-/// law through the stages); only its unloading from the plateau, where a flow stops (no frozen
-/// law), takes its step again, twice: the step that locates the turn of the flow ends inside
-/// the reversal dead band, still on the plateau, and the next one finds the unloading (the
-/// rubber's turn had the same two-step pattern, see above). The closed form of the flow
+/// A car into the wall through a spring and a deformation tube: the tube's trigger and its
+/// unloading from the plateau are located on the step's interpolant, with no step taken again
+/// (the tube's elastic line is its frozen law through the stages, then the plateau force it
+/// holds while it flows). The closed form of the flow
 /// holds: with the chain's compliance C = 1/k_spring + 1/k_tube, the chain snaps at the trigger
 /// force T, at fixed deflection, to the plateau force Y (the tube jumps to p_J = (T − Y)·C,
 /// dissipating ½·(T² − Y²)·C), then flows at Y to p, where the car stops:
@@ -105,7 +103,7 @@ fn a_tube_trigger_is_located_on_the_interpolant() {
     let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: k_spring }), tube("tube", t_trig, y, 0.4)]));
     let r = run(&spec, &dopri_loose(0.3)).unwrap();
     assert_eq!(r.events.iter().filter(|e| e.kind == "tube_triggered").count(), 1);
-    assert_eq!(r.stats.event_steps, 2, "steps taken again up to a switch: {} of {} located", r.stats.event_steps, r.stats.events_located);
+    assert_eq!(r.stats.event_steps, 0, "steps taken again up to a switch: {} of {} located", r.stats.event_steps, r.stats.events_located);
     let e0 = 0.5 * m * v0 * v0;
     let c = 1.0 / k_spring + 1.0 / k_tube;
     let d = e0 - 0.5 * y * y * c;

@@ -462,14 +462,65 @@ fn a_straight_elastic_line_is_its_own_frozen_law() {
         }
     }
     assert_close!(walk(&body(), &crushed, &[0.05]).f, f_crushed, 1e-12, 1e-6);
-    // no straight line to continue
-    let flowing = walk_to(&tube_sloped(), &v0(), 0.03, 30);
-    assert_eq!(flowing.branch, branch::PLASTIC);
+    // no straight line to continue (a flowing tube has a law of its own, see
+    // tube_frozen_law_follows_its_flow)
     let broken = walk_to(&bolt(Some(0.1)), &v0(), 0.01, 10);
-    for (e, c) in [(tube_sloped(), flowing), (bolt(Some(0.1)), broken)] {
-        let k_c = e.prepare_frozen(&c, 0.05, 0.0);
-        assert!(!Element::can_freeze(&k_c) && e.frozen_force(&c, &k_c, c.d).is_none());
+    let (e, c) = (bolt(Some(0.1)), broken);
+    let k_c = e.prepare_frozen(&c, 0.05, 0.0);
+    assert!(!Element::can_freeze(&k_c) && e.frozen_force(&c, &k_c, c.d).is_none());
+}
+
+/// A flowing tube's frozen law is its flow curve on the piece of its plateau that holds the
+/// committed stroke: the ordinary law while it flows on to the end of the piece; on a flat
+/// piece, a force held at any deflection; on a rising one, a rising line continued beyond.
+#[test]
+fn tube_frozen_law_follows_its_flow() {
+    // flat plateau 800 kN to 200 mm, flowing at 30 mm: its flow ends at 200 + 8 = 208 mm
+    let flat = tube_flat();
+    let c = walk_to(&flat, &v0(), 0.03, 30);
+    assert_eq!(c.branch, branch::PLASTIC);
+    let k_c = flat.prepare_frozen(&c, 0.05, 0.0);
+    assert!(Element::can_freeze(&k_c));
+    assert_eq!(k_c.plateau(), Some(8e5));
+    for d in [0.03, 0.05, 0.15, 0.2079] {
+        assert_close!(flat.frozen_force(&c, &k_c, d).unwrap(), flat.trial(&c, d, 1.0).f, 1e-12, 1e-6, "d {d}");
+        assert!(flat.frozen_holds(&k_c, d) && !flat.regime_differs(&c, &flat.trial(&c, d, 1.0), Some(0.05)), "d {d}");
     }
+    // back from the committed deflection it unloads elastically; past 208 mm it is solid
+    for d in [0.0299, 0.2081] {
+        assert!(!flat.frozen_holds(&k_c, d) && flat.regime_differs(&c, &flat.trial(&c, d, 1.0), Some(0.05)), "d {d}");
+        assert_eq!(flat.frozen_force(&c, &k_c, d), Some(8e5));
+    }
+    // the inverse of a held force: a jump at it
+    assert_eq!(flat.frozen_deflection(&c, &k_c, 7.9e5).unwrap().0, -BIG);
+    assert_eq!(flat.frozen_deflection(&c, &k_c, 8.1e5).unwrap().0, BIG);
+    assert_eq!(flat.frozen_deflection(&c, &k_c, 8e5).unwrap(), (c.d, f64::INFINITY));
+
+    // plateau rising 600 → 800 kN over 100 mm (then flat; the knot bends it by 100 %): flowing
+    // at 30 mm, p + (6e5 + 2e6·p)/1e8 = 0.03, p = 23.53 mm, 647 kN. The flow curve rises from
+    // (6 mm, 600 kN) to (108 mm, 800 kN): slope 2e5/0.102 N/m, 1/k + 1/2e6 as a compliance
+    let rising = tube_sloped();
+    let c = walk_to(&rising, &v0(), 0.03, 30);
+    assert_close!(c.p, 0.024 / 1.02, 1e-9, 0.0);
+    let k_c = rising.prepare_frozen(&c, 0.05, 0.0);
+    assert!(Element::can_freeze(&k_c) && k_c.plateau().is_none());
+    let slope = 2e5 / 0.102;
+    for d in [0.03, 0.06, 0.1079] {
+        let f = rising.frozen_force(&c, &k_c, d).unwrap();
+        assert_close!(f, rising.trial(&c, d, 1.0).f, 1e-12, 1e-6, "d {d}");
+        assert_close!(f, 6e5 + slope * (d - 0.006), 1e-12, 1e-6, "d {d}");
+        let (x, compliance) = rising.frozen_deflection(&c, &k_c, f).unwrap();
+        assert_close!(x, d, 1e-12, 1e-15);
+        assert_close!(compliance, 1.0 / 1e8 + 1.0 / 2e6, 1e-12, 0.0);
+        assert!(rising.frozen_holds(&k_c, d), "d {d}");
+    }
+    // beyond the kink the line goes on (the ordinary law is flat there), and the regime ends
+    assert_close!(rising.frozen_force(&c, &k_c, 0.12).unwrap(), 6e5 + slope * (0.12 - 0.006), 1e-12, 1e-6);
+    assert_close!(rising.trial(&c, 0.12, 1.0).f, 8e5, 1e-12, 1e-6);
+    assert!(!rising.frozen_holds(&k_c, 0.1081) && rising.regime_differs(&c, &rising.trial(&c, 0.1081, 1.0), Some(0.05)));
+    // with no kink to end the piece, it is flat in part: no frozen law
+    let whole = rising.prepare_frozen(&c, 2.0, 0.0);
+    assert!(!Element::can_freeze(&whole) && rising.frozen_force(&c, &whole, 0.05).is_none());
 }
 
 #[test]
