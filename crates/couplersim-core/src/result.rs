@@ -686,6 +686,23 @@ impl Recorder {
         self.peaks.track(lay, sc);
     }
 
+    /// Peaks of the interfaces `ifaces`, of their elements and of the cars `cars` from `sc`
+    /// (an evaluation of just those, [`crate::system::eval_around`]).
+    pub fn track_peaks_of(&mut self, m: &Model, ifaces: &[usize], cars: &[usize], sc: &Scratch) {
+        let p = &mut self.peaks;
+        for &i in ifaces {
+            p.iface_force[i] = p.iface_force[i].max(sc.iface_force[i]);
+            p.iface_defl[i] = p.iface_defl[i].max(sc.iface_defl[i]);
+            for &l in &m.interfaces[i].leaves {
+                p.elem_force[l] = p.elem_force[l].max(sc.leaves[l].f);
+                p.elem_defl[l] = p.elem_defl[l].max(sc.leaves[l].d);
+            }
+        }
+        for &j in cars {
+            p.accel[j] = p.accel[j].max(sc.car_accel[j].abs());
+        }
+    }
+
     /// Peaks of the interfaces `ifaces` and of their elements from `values`: for each
     /// interface its force and deflection, then the force and deflection of each of its
     /// elements (as [`crate::solver`]'s bracket of a switch holds them; empty: none).

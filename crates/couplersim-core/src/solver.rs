@@ -19,7 +19,7 @@ use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::result::{reached_end, Aside, Event, Job, Queue, Recorder, Sampler, Samples, SimResult, SolverStats, Taking};
-use crate::system::{regimes_moved, rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
+use crate::system::{eval_around, regimes_moved, rhs, rhs_part, rhs_with, watch_changed, History, Layout, Mode, Scratch, Watch};
 use serde::{Deserialize, Serialize};
 use std::sync::{mpsc, Arc};
 
@@ -858,13 +858,13 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
             let (before, hi, hit) = locate_switch(m, &lay, &hist, &watch, t, hs, width, from, &y, &f0, &mut st)?;
             rec.track_bracket_peaks(m, &before.ifaces, &before.peaks);
             // free turns only (the law does not see them): the step goes on past them, to the
-            // switches left, if any. The turn is a peak of deflections, forces and
-            // accelerations that the step's ends do not hold: they are taken at the turn.
+            // switches left, if any. The turn is a peak of deflections, forces and of the
+            // accelerations of the cars they push that the step's ends do not hold: they are
+            // taken at the turn.
             if hit.cars.is_empty() && hit.leaves.iter().zip(&hi.leaves).all(|(&l, s)| m.leaves[l].element.free_turn(&hist.leaves[l], s)) {
                 st.interpolate(hi.at / hs, hs, &y, &f0, None);
-                rhs(m, &lay, &hist, t + hi.at, &st.ytmp, &mut st.err, &mut st.stage)?;
-                st.rhs_evals += 1;
-                rec.track_peaks(&lay, &st.stage);
+                let (ifaces, cars) = eval_around(m, &lay, &hist, t + hi.at, &st.ytmp, &mut st.err, &mut st.stage, &hit.ifaces)?;
+                rec.track_peaks_of(m, &ifaces, &cars, &st.stage);
                 let mut free = watch.free;
                 free.extend(&hit.leaves);
                 stats.free_turns += 1;

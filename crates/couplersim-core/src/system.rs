@@ -723,6 +723,15 @@ impl<'a> Eval<'a> {
     }
 }
 
+/// Friction regime, friction force and acceleration of car j under the coupler force `fc` at
+/// speed `v`.
+#[inline]
+fn car_motion(m: &Model, h: &History, j: usize, fc: f64, v: f64) -> (Mode, f64, f64) {
+    let car = &m.cars[j];
+    let (mode, ff) = if car.friction.is_some() { car_mode(m, h, j, fc, v) } else { (Mode::Free, 0.0) };
+    (mode, ff, if mode == Mode::Stuck { 0.0 } else { (fc + ff) / car.mass })
+}
+
 /// Friction regime and friction force of car j under the coupler force `fc` at speed `v`.
 fn car_mode(m: &Model, h: &History, j: usize, fc: f64, v: f64) -> (Mode, f64) {
     let car = &m.cars[j];
@@ -850,18 +859,45 @@ fn pushing_force(m: &Model, j: usize, adj: &[usize], out: &Scratch) -> f64 {
 /// another regime than committed there (empty: none).
 #[allow(clippy::too_many_arguments)]
 pub fn watch_changed(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, w: &Watch) -> Result<Watch> {
+    eval_ifaces(m, lay, h, t, y, dy, out, &w.ifaces)?;
+    Ok(w.switched_at(m, lay, h, y, out))
+}
+
+/// Evaluate only the interfaces `ifaces` at (t, y) into `out`, on the ordinary laws with the
+/// trial states of their elements (no work).
+#[allow(clippy::too_many_arguments)]
+fn eval_ifaces(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, ifaces: &[usize]) -> Result<()> {
     let (head, tail) = dy.split_at_mut(lay.w_rate);
     let ds = &mut head[lay.s..];
     let dw = &mut tail[..lay.w_iface - lay.w_rate];
     let s = &y[lay.s..lay.w_rate];
-    for &i in &w.ifaces {
+    for &i in ifaces {
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
+        out.iface_defl[i] = ur - uf;
     }
-    Ok(w.switched_at(m, lay, h, y, out))
+    Ok(())
+}
+
+/// The cars of the interfaces `ifaces` and every interface that pushes one of them, evaluated
+/// at (t, y) into `out` (as [`eval_ifaces`]), with the accelerations of those cars: what a
+/// turn inside those interfaces can make a peak of. Returns the interfaces and the cars.
+#[allow(clippy::too_many_arguments)]
+pub fn eval_around(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, ifaces: &[usize]) -> Result<(Vec<usize>, Vec<usize>)> {
+    let mut cars: Vec<usize> = ifaces.iter().flat_map(|&i| [m.interfaces[i].rear, m.interfaces[i].front]).flatten().collect();
+    cars.sort_unstable();
+    cars.dedup();
+    let pushes = |i: usize, j: usize| m.interfaces[i].rear == Some(j) || m.interfaces[i].front == Some(j);
+    let around: Vec<usize> = (0..m.interfaces.len()).filter(|&i| cars.iter().any(|&j| pushes(i, j))).collect();
+    eval_ifaces(m, lay, h, t, y, dy, out, &around)?;
+    for &j in &cars {
+        let adj: Vec<usize> = around.iter().copied().filter(|&i| pushes(i, j)).collect();
+        out.car_accel[j] = car_motion(m, h, j, pushing_force(m, j, &adj, out), y[lay.v + j]).2;
+    }
+    Ok((around, cars))
 }
 
 /// Evaluate dy = f(t, y) from the committed history `h`, writing trial states (with the
@@ -934,13 +970,10 @@ pub fn rhs_part(
         }
     }
     for j in 0..n {
-        let car = &m.cars[j];
-        let fc = out.car_accel[j];
         let v = y[lay.v + j];
-        let (mode, ff) = if car.friction.is_some() { car_mode(m, h, j, fc, v) } else { (Mode::Free, 0.0) };
+        let (mode, ff, a) = car_motion(m, h, j, out.car_accel[j], v);
         out.modes[j] = mode;
         out.friction_force[j] = ff;
-        let a = if mode == Mode::Stuck { 0.0 } else { (fc + ff) / car.mass };
         out.car_accel[j] = a;
         head[lay.u + j] = v;
         head[lay.v + j] = a;
