@@ -1195,6 +1195,25 @@ impl Element {
         }
     }
 
+    /// Force at deflection `s` and rate `v` of the frozen law of [`Element::frozen_velocity`]
+    /// (its inverse), for a rate element whose deflection and rate are given (one that is an
+    /// interface's assembly or in parallel): equal to [`Element::rate_force`] while it stays in
+    /// its regime. None where the element has no frozen law.
+    #[inline]
+    pub fn frozen_rate_force(&self, c: &LeafState, k_c: &Prepared, s: f64, v: f64) -> Option<f64> {
+        match self {
+            Element::Hydraulic { map, c_ret } if k_c.freezable => {
+                let strokes = (k_c.piece.0 as usize, k_c.piece.1 as usize);
+                Some(if c.branch == branch::STROKING {
+                    map.piece_force(strokes, (k_c.rows.0 as usize, k_c.rows.1 as usize), s, v)
+                } else {
+                    map.piece_static_force(strokes, s) + c_ret * v
+                })
+            }
+            _ => None,
+        }
+    }
+
     /// Is [`Element::frozen_velocity`] at deflection `s` and rate `v` still the ordinary law?
     #[inline]
     pub fn frozen_rate_holds(k_c: &Prepared, s: f64, v: f64) -> bool {

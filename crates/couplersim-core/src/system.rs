@@ -267,6 +267,10 @@ struct Eval<'a> {
     /// the integrator's stages: the elements that can continue their committed regime do so
     /// ([`crate::element::Element::frozen_force`])
     frozen: bool,
+    /// whether a frozen law evaluated outside its range is marked ([`Eval::mark_left`]): not
+    /// at the trial points of an inner solve (a parallel group's deflection, the rate of a
+    /// rate member that is no single element), only where its solution is evaluated
+    marking: bool,
 }
 
 impl<'a> Eval<'a> {
@@ -288,8 +292,10 @@ impl<'a> Eval<'a> {
     /// Leaf `l`'s frozen law was evaluated outside the range where it is the ordinary one.
     #[inline]
     fn mark_left(&mut self, l: usize) {
-        self.out.left[l] = true;
-        self.out.any_left = true;
+        if self.marking {
+            self.out.left[l] = true;
+            self.out.any_left = true;
+        }
     }
 
     /// Inverse of the frozen law of leaf `l`; None when not frozen.
@@ -334,7 +340,16 @@ impl<'a> Eval<'a> {
                 let l = *l;
                 let leaf = &self.m.leaves[l];
                 if let Some(q) = leaf.work_index {
-                    let f = leaf.element.rate_force(d, rate);
+                    let (el, k_c) = (&leaf.element, &self.h.prep[l]);
+                    let f = match self.frozen.then(|| el.frozen_rate_force(&self.h.leaves[l], k_c, d, rate)).flatten() {
+                        Some(f) => {
+                            if !Element::frozen_rate_holds(k_c, d, rate) {
+                                self.mark_left(l);
+                            }
+                            f
+                        }
+                        None => el.rate_force(d, rate),
+                    };
                     self.rate_state(l, q, d, rate, f);
                     f
                 } else if let Some(f) = self.frozen_trial(l, d, rate) {
@@ -432,26 +447,35 @@ impl<'a> Eval<'a> {
                 Ok((d, c))
             }
             Node::Parallel(_) => {
-                // rare (a parallel group inside a series): solve the forward law for δ
-                let r = solve_increasing(
-                    |x| match self.force(n, x, 0.0) {
-                        Ok(g) => (g - f, f64::NAN),
-                        Err(_) => (f64::NAN, f64::NAN),
-                    },
-                    0.0,
-                    1e-3,
-                    1e-9 * f.abs().max(1e3),
-                    1e-13,
-                    None,
-                );
-                if !r.converged {
-                    return Err(self.fail());
-                }
-                let eps = 1e-9;
-                let k = (self.force(n, r.x + eps, 0.0)? - self.force(n, r.x, 0.0)?) / eps;
-                Ok((r.x, if k > 0.0 { 1.0 / k } else { f64::INFINITY }))
+                // (its members' states, and marks, are written where the series puts it)
+                let marking = std::mem::replace(&mut self.marking, false);
+                let solved = self.parallel_deflection(n, f);
+                self.marking = marking;
+                solved
             }
         }
+    }
+
+    /// [`Eval::deflection`] of a parallel group (rare: one inside a series): the forward law
+    /// solved for δ.
+    fn parallel_deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
+        let r = solve_increasing(
+            |x| match self.force(n, x, 0.0) {
+                Ok(g) => (g - f, f64::NAN),
+                Err(_) => (f64::NAN, f64::NAN),
+            },
+            0.0,
+            1e-3,
+            1e-9 * f.abs().max(1e3),
+            1e-13,
+            None,
+        );
+        if !r.converged {
+            return Err(self.fail());
+        }
+        let eps = 1e-9;
+        let k = (self.force(n, r.x + eps, 0.0)? - self.force(n, r.x, 0.0)?) / eps;
+        Ok((r.x, if k > 0.0 { 1.0 / k } else { f64::INFINITY }))
     }
 
     /// The common force of the static members of a series whose total deflection is `target`,
@@ -705,6 +729,8 @@ impl<'a> Eval<'a> {
             }
             return Ok((v, false));
         }
+        // (the node's state is written at the solution, which marks its frozen laws there)
+        let marking = std::mem::replace(&mut self.marking, false);
         let r = solve_increasing(
             |v| match self.force(n, s, v) {
                 Ok(g) => (g - f, f64::NAN),
@@ -716,6 +742,7 @@ impl<'a> Eval<'a> {
             1e-14,
             None,
         );
+        self.marking = marking;
         if !r.converged {
             return Err(self.fail());
         }
@@ -875,7 +902,7 @@ fn eval_ifaces(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false, marking: true };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
         out.iface_defl[i] = ur - uf;
     }
@@ -941,7 +968,7 @@ pub fn rhs_part(
     let (dw, rest) = tail.split_at_mut(lay.w_iface - lay.w_rate);
     let (dwi, dwf) = rest.split_at_mut(lay.w_fric - lay.w_iface);
     let s = &y[lay.s..lay.w_rate];
-    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen };
+    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen, marking: true };
     let mut eval_iface = |i: usize| -> Result<()> {
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
@@ -1071,6 +1098,127 @@ mod tests {
         rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
         h.take(&m, &out);
         (m, lay, h, y)
+    }
+
+    /// A rubber buffer in parallel with a spring, the pair in series with another spring: in a
+    /// stage the pair's deflection is solved on the rubber's frozen law, and the rubber is
+    /// marked as left only where the solution is out of its range (not where the solve's trial
+    /// points were).
+    #[test]
+    fn a_parallel_group_is_marked_where_its_solution_is() {
+        let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
+        let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
+        let unload = load.iter().map(|f| 0.3 * f).collect();
+        let assembly = NodeSpec::Series(vec![
+            el("spring", ElementKind::LinearSpring { k: 5e7 }),
+            NodeSpec::Parallel(vec![
+                el("rubber", ElementKind::RubberBuffer { deflection: d, loading: load, unloading: unload, k_eq: 2e8, k_solid: 5e9, k_tension: 5e8 }),
+                el("side", ElementKind::LinearSpring { k: 1e6 }),
+            ]),
+        ]);
+        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
+        let spec = ModelSpec {
+            name: "parallel".into(),
+            gravity: 9.81,
+            cars: vec![car("a", 2.0), car("b", 0.0)],
+            friction: Default::default(),
+            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
+        };
+        let m = Model::compile(&spec).unwrap();
+        let lay = Layout::of(&m);
+        // every knot a kink: the rubber's frozen piece is its segment 20–40 mm
+        let mut h = History::initial(&m, 0.0, 0.0);
+        let mut y = vec![0.0; lay.len];
+        (y[lay.u], y[lay.v]) = (0.03, 2.0);
+        let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
+        for _ in 0..2 {
+            rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+            h.take(&m, &out);
+        }
+        let rubber = 1;
+        let d_c = h.leaves[rubber].d;
+        assert!(0.02 < d_c && d_c < 0.04, "{d_c}");
+        // a little further (inside the segment), then beyond its knot at 40 mm
+        for (du, left) in [(1e-3, false), (0.03, true)] {
+            let mut y = y.clone();
+            y[lay.u] += du;
+            let (mut full, mut stage) = (vec![0.0; lay.len], vec![0.0; lay.len]);
+            let (mut a, mut b) = (Scratch::new(&m), Scratch::new(&m));
+            rhs_with(&m, &lay, &h, 0.0, &y, &mut full, &mut a, true, true).unwrap();
+            rhs_with(&m, &lay, &h, 0.0, &y, &mut stage, &mut b, false, true).unwrap();
+            assert_eq!((a.left[rubber], b.left[rubber]), (left, left), "du {du}: rubber at {}", a.leaves[rubber].d);
+        }
+    }
+
+    /// A hydraulic buffer in parallel with a damper, the pair in series with a spring: the
+    /// pair's rate is solved on the buffer's forward law, which in a stage is its frozen one
+    /// (the ordinary law inside its regime, the committed piece of its map beyond, where the
+    /// buffer is marked as left).
+    #[test]
+    fn a_stage_solves_a_hydraulic_buffer_in_parallel_on_its_frozen_law() {
+        use crate::element::branch;
+        let (k, c_d) = (5e7, 2e4);
+        let assembly = NodeSpec::Series(vec![
+            el("spring", ElementKind::LinearSpring { k }),
+            NodeSpec::Parallel(vec![
+                el(
+                    "hydraulic",
+                    ElementKind::HydraulicBuffer {
+                        stroke: vec![0.0, 0.05, 0.1],
+                        velocity: vec![0.0, 1.0, 2.0],
+                        force: vec![vec![50e3, 60e3, 100e3], vec![150e3, 170e3, 250e3], vec![250e3, 280e3, 450e3]],
+                        return_damping: 1e5,
+                        extrapolation: crate::element::Extrapolation::Quadratic,
+                    },
+                ),
+                el("damper", ElementKind::LinearDamper { c: c_d }),
+            ]),
+        ]);
+        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
+        let spec = ModelSpec {
+            name: "hydraulic in parallel".into(),
+            gravity: 9.81,
+            cars: vec![car("a", 2.0), car("b", 0.0)],
+            friction: Default::default(),
+            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
+        };
+        let m = Model::compile(&spec).unwrap();
+        let lay = Layout::of(&m);
+        let hyd = 1;
+        assert!(matches!(m.leaves[hyd].element, Element::Hydraulic { .. }));
+        // committed at 20 mm of stroke under 116 kN: 0.5 m/s (the buffer 106 kN, the damper 10 kN)
+        let mut h = History::initial(&m, 0.05, 0.0);
+        let mut y = vec![0.0; lay.len];
+        y[lay.v] = 2.0;
+        y[lay.s] = 0.02;
+        y[lay.u] = 0.02 + 116e3 / k;
+        let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
+        rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+        h.take(&m, &out);
+        assert_eq!(h.leaves[hyd].branch, branch::STROKING);
+        assert!((h.leaves[hyd].rate - 0.5).abs() < 1e-6, "{}", h.leaves[hyd].rate);
+        // (stroke added, whether the stage leaves the buffer's regime): inside; past the
+        // stroke kink at 50 mm
+        for (ds, left) in [(0.01, false), (0.04, true)] {
+            let mut y = y.clone();
+            y[lay.s] += ds;
+            y[lay.u] += ds;
+            let (mut full, mut stage) = (vec![0.0; lay.len], vec![0.0; lay.len]);
+            let (mut a, mut b) = (Scratch::new(&m), Scratch::new(&m));
+            rhs_with(&m, &lay, &h, 0.0, &y, &mut full, &mut a, true, false).unwrap();
+            rhs_with(&m, &lay, &h, 0.0, &y, &mut stage, &mut b, false, true).unwrap();
+            assert_eq!(b.left[hyd], left, "ds {ds}");
+            // the pair's rate carries the spring's force on the frozen law
+            let (f, v, s) = (k * (y[lay.u] - y[lay.s]), stage[lay.s], y[lay.s]);
+            let el = &m.leaves[hyd].element;
+            let f_h = el.frozen_rate_force(&h.leaves[hyd], &h.prep[hyd], s, v).unwrap();
+            assert!((f_h + c_d * v - f).abs() <= 1e-6 * f, "ds {ds}: {f_h} + {} vs {f}", c_d * v);
+            if left {
+                assert!((full[lay.s] - v).abs() > 1e-3, "ds {ds}: the ordinary law differs out there");
+            } else {
+                assert!((full[lay.s] - v).abs() <= 1e-9, "ds {ds}: {} vs {v}", full[lay.s]);
+            }
+        }
     }
 
     /// A stage follows a moving hydraulic buffer's frozen law: the derivative of a full

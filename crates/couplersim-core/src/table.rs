@@ -532,6 +532,17 @@ impl ForceMap {
         self.column(0, i, t)
     }
 
+    /// [`ForceMap::force`] on the piece `strokes` × `rows` (knots lo, hi of each), continued
+    /// beyond it by the cells at its ends (bilinear): the inverse of
+    /// [`ForceMap::piece_velocity_for_force`].
+    pub fn piece_force(&self, strokes: (usize, usize), rows: (usize, usize), s: f64, v: f64) -> f64 {
+        let (i, t) = self.piece_weights(strokes, s);
+        let j = (walk_partition(&self.velocities, self.inv_dv, v, |k| k <= v).max(1) - 1).clamp(rows.0, rows.1 - 1);
+        let u = (v - self.velocities[j]) / (self.velocities[j + 1] - self.velocities[j]);
+        let (a, b) = (self.column(j, i, t), self.column(j + 1, i, t));
+        a + u * (b - a)
+    }
+
     /// [`ForceMap::velocity_for_force`] on the piece `strokes` × `rows` (knots lo, hi of each),
     /// continued beyond it by the cells at its ends, linear in force and in stroke: the same
     /// inside the piece, and smooth (no knot, no end stop) outside it.

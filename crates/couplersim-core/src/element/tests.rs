@@ -1002,7 +1002,10 @@ fn hydraulic_frozen_law_continues_the_piece_of_its_map() {
             assert_eq!(holds, same_regime, "s {s} f {f}: v {v}, frozen {frozen}");
             if holds {
                 assert_close!(frozen, v, 1e-14, 1e-15, "s {s} f {f}");
+                assert_close!(e.frozen_rate_force(&c, &k_c, s, v).unwrap(), e.rate_force(s, v), 1e-14, 1e-9, "s {s} f {f}");
             }
+            // the frozen force law is the frozen rate's inverse, in the regime and beyond it
+            assert_close!(e.frozen_rate_force(&c, &k_c, s, frozen).unwrap(), f, 1e-12, 1e-6, "s {s} f {f}");
         }
     }
     // beyond the stroke kink the first cell goes on: at 70 mm F0 = 50 + 0.2·70 = 64 kN,
@@ -1031,8 +1034,10 @@ fn hydraulic_frozen_law_continues_the_piece_of_its_map() {
     assert_eq!(r.branch, branch::RETURNING);
     let k_r = e.prepare_frozen(&r, 0.05, 0.0);
     for (s, f) in [(0.07, 40e3), (0.06, 20e3), (0.09, 90e3)] {
-        assert_close!(e.frozen_velocity(&r, &k_r, s, f).unwrap(), e.velocity_for_force(s, f), 1e-14, 1e-15, "s {s} f {f}");
-        assert!(Element::frozen_rate_holds(&k_r, s, e.velocity_for_force(s, f)));
+        let v = e.velocity_for_force(s, f);
+        assert_close!(e.frozen_velocity(&r, &k_r, s, f).unwrap(), v, 1e-14, 1e-15, "s {s} f {f}");
+        assert!(Element::frozen_rate_holds(&k_r, s, v));
+        assert_close!(e.frozen_rate_force(&r, &k_r, s, v).unwrap(), f, 1e-12, 1e-6, "s {s} f {f}");
     }
     // at 40 mm (past the kink) F0 = 60 − 0.8·10 = 52 kN: v = (22 − 52)/1e5 = −0.3 m/s; the
     // ordinary law's F0 there is 58 kN
@@ -1044,7 +1049,7 @@ fn hydraulic_frozen_law_continues_the_piece_of_its_map() {
     // serves)
     for c in [state(0.0, 0.0), state(0.02, 0.5e-4), state(0.02, -0.5e-4), state(0.02, 2.5)] {
         let k = e.prepare_frozen(&c, 0.05, 0.0);
-        assert!(!Element::can_freeze(&k) && e.frozen_velocity(&c, &k, 0.02, 100e3).is_none(), "{c:?}");
+        assert!(!Element::can_freeze(&k) && e.frozen_velocity(&c, &k, 0.02, 100e3).is_none() && e.frozen_rate_force(&c, &k, 0.02, 0.5).is_none(), "{c:?}");
     }
     // a threshold above both bends: the whole map is one piece
     let whole = e.prepare_frozen(&c, 0.9, 0.0);
