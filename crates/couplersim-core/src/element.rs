@@ -128,12 +128,14 @@ pub struct Prepared {
     /// rubber: the branch for extension [0] and compression [1] from the committed state
     rub: [RubberPrep; 2],
     /// rubber on a curve: the knots that bound the piece of it holding the committed state
-    /// ([`Element::prepare_frozen`]); moving hydraulic buffer: those of its map's strokes
+    /// ([`Element::prepare_frozen`]); flowing tube: those of its plateau (and flow curve);
+    /// moving hydraulic buffer: those of its map's strokes
     piece: (u32, u32),
     /// stroking hydraulic buffer: the knots of its map's velocities that bound the piece
     rows: (u32, u32),
-    /// rubber: the deflections over which the frozen law equals the ordinary one (widened by
-    /// the slack of [`Element::prepare_frozen`]); moving hydraulic buffer: the strokes
+    /// the deflections over which the frozen law equals the ordinary one (widened by the slack
+    /// of [`Element::prepare_frozen`]): of a rubber, a straight line, a flowing tube; the
+    /// strokes of a moving hydraulic buffer
     frozen_range: (f64, f64),
     /// moving hydraulic buffer: the stroke rates over which its frozen law is the ordinary one
     /// (with the slack)
@@ -155,6 +157,17 @@ impl Prepared {
     #[inline]
     pub fn plateau(&self) -> Option<f64> {
         self.plateau
+    }
+
+    /// Without a frozen law that holds a force at any deflection (a flowing tube's on a flat
+    /// piece of its plateau), for an element inside a parallel group: the group's deflection
+    /// is solved from its force, which such a law can leave without a solution. Its ordinary
+    /// law then serves.
+    pub fn without_held_force(mut self) -> Prepared {
+        if self.plateau.take().is_some() {
+            self.freezable = false;
+        }
+        self
     }
 
     /// The frozen law as a straight line, (p, k) with f = k·(d − p), and the smallest and the
@@ -604,7 +617,7 @@ impl Element {
             }
         }
         if let Element::Hydraulic { map, .. } = self {
-            if let Some((strokes, rows, rates)) = hydraulic_frozen_law(map, c, min_change) {
+            if let Some(HydraulicPiece { strokes, rows, rates }) = hydraulic_frozen_law(map, c, min_change) {
                 p.piece = (strokes.0 as u32, strokes.1 as u32);
                 p.rows = (rows.0 as u32, rows.1 as u32);
                 p.frozen_range = (map.strokes[strokes.0] - slack, map.strokes[strokes.1] + slack);
@@ -629,8 +642,9 @@ impl Element {
     /// f = k·(d − p), and the deflections over which it is the ordinary law: a spring
     /// everywhere, an unbroken bolt up to its shear force, a tube below its yield force (or
     /// against its end stop), a car body below the collapse curve (on the curve's first
-    /// segment, which is the line, up to its end). None for any other regime: a plastic flow
-    /// has no inverse to continue, a gap or a crush element no single line through its state.
+    /// segment, which is the line, up to its end). None for any other regime: a flowing tube
+    /// follows its flow curve instead ([`tube_flow`]), a gap or a crush element has no single
+    /// line through its state.
     fn frozen_line(&self, c: &LeafState, k_c: &Prepared) -> Option<((f64, f64), (f64, f64))> {
         let up_to = |p: f64, k: f64, f_max: f64| Some(((p, k), (f64::NEG_INFINITY, p + f_max / k)));
         match self {
@@ -827,7 +841,8 @@ impl Element {
         }
     }
 
-    /// Does the element continue its committed regime in [`Element::frozen_force`] (`k_c` from
+    /// Does the element continue its committed regime in [`Element::frozen_force`] (a rate
+    /// element: [`Element::frozen_velocity`], [`Element::frozen_rate_force`]; `k_c` from
     /// [`Element::prepare_frozen`])?
     #[inline]
     pub fn can_freeze(k_c: &Prepared) -> bool {
@@ -1275,7 +1290,7 @@ fn tube_flow(plateau: &Table, flow: &Table, c: &LeafState, min_change: f64) -> O
 /// velocities (between kinks of `min_change`, see [`Element::regime`]) that hold the
 /// committed state, and the rates over which the regime lasts: up to the piece's velocity
 /// bounds while stroking (the velocity knots do not matter while returning, at v < 0).
-fn hydraulic_frozen_law(map: &ForceMap, c: &LeafState, min_change: f64) -> Option<((usize, usize), (usize, usize), (f64, f64))> {
+fn hydraulic_frozen_law(map: &ForceMap, c: &LeafState, min_change: f64) -> Option<HydraulicPiece> {
     let (strokes, rows) = match c.branch {
         branch::STROKING if c.rate > REVERSAL_DEADBAND => map.piece(c.d, c.rate, min_change)?,
         branch::RETURNING if c.rate < -REVERSAL_DEADBAND => map.piece(c.d, 0.0, min_change)?,
@@ -1286,7 +1301,15 @@ fn hydraulic_frozen_law(map: &ForceMap, c: &LeafState, min_change: f64) -> Optio
     } else {
         (f64::NEG_INFINITY, -REVERSAL_DEADBAND)
     };
-    Some((strokes, rows, rates))
+    Some(HydraulicPiece { strokes, rows, rates })
+}
+
+/// [`hydraulic_frozen_law`]: the knots (lo, hi) of the piece's strokes and velocities, and the
+/// rates over which the regime lasts.
+struct HydraulicPiece {
+    strokes: (usize, usize),
+    rows: (usize, usize),
+    rates: (f64, f64),
 }
 
 /// First p >= p0 where the elastic line k·(d − p) meets or falls below Y(p). None when it

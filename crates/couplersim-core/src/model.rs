@@ -115,6 +115,8 @@ pub struct Leaf {
     pub interface: usize,
     /// for rate elements: index of their work quadrature
     pub work_index: Option<usize>,
+    /// inside a parallel group (whose deflection is solved from its force)
+    pub in_parallel: bool,
 }
 
 /// A node of the compiled assembly tree (arena-indexed).
@@ -275,14 +277,15 @@ impl Model {
             }
             let first_leaf = m.leaves.len();
             let mut names = HashMap::new();
-            let root = m.add_node(&f.assembly, &format!("{path}.assembly"), i, &f.name, &mut names, Context::Kinematic)?;
+            let root = m.add_node(&f.assembly, &format!("{path}.assembly"), i, &f.name, &mut names, Context::Kinematic, false)?;
             let leaves = (first_leaf..m.leaves.len()).collect();
             m.interfaces.push(Interface { name: f.name.clone(), rear, front, root, leaves });
         }
         Ok(m)
     }
 
-    fn add_node(&mut self, spec: &NodeSpec, path: &str, iface: usize, iface_name: &str, names: &mut HashMap<String, ()>, ctx: Context) -> Result<usize> {
+    #[allow(clippy::too_many_arguments)]
+    fn add_node(&mut self, spec: &NodeSpec, path: &str, iface: usize, iface_name: &str, names: &mut HashMap<String, ()>, ctx: Context, in_parallel: bool) -> Result<usize> {
         let node = match spec {
             NodeSpec::Element(e) => {
                 let epath = format!("{path}[{}]", e.name);
@@ -313,6 +316,7 @@ impl Model {
                     element,
                     interface: iface,
                     work_index,
+                    in_parallel,
                 });
                 Node::Leaf(self.leaves.len() - 1)
             }
@@ -338,11 +342,11 @@ impl Model {
                 for (j, (c, st)) in children.iter().zip(&has_static).enumerate() {
                     let cpath = format!("{path}.series[{j}]");
                     if *st {
-                        statics.push(self.add_node(c, &cpath, iface, iface_name, names, Context::Kinematic)?);
+                        statics.push(self.add_node(c, &cpath, iface, iface_name, names, Context::Kinematic, in_parallel)?);
                     } else if n_static == 0 {
-                        kinematic = Some(self.add_node(c, &cpath, iface, iface_name, names, ctx)?);
+                        kinematic = Some(self.add_node(c, &cpath, iface, iface_name, names, ctx, in_parallel)?);
                     } else {
-                        let id = self.add_node(c, &cpath, iface, iface_name, names, Context::SeriesState)?;
+                        let id = self.add_node(c, &cpath, iface, iface_name, names, Context::SeriesState, in_parallel)?;
                         self.n_rate_states += 1;
                         rates.push((id, self.n_rate_states - 1));
                     }
@@ -353,7 +357,7 @@ impl Model {
                 let mut ids = Vec::new();
                 for (j, c) in children.iter().enumerate() {
                     // members of a parallel group share its deflection, whether kinematic or a state
-                    ids.push(self.add_node(c, &format!("{path}.parallel[{j}]"), iface, iface_name, names, ctx)?);
+                    ids.push(self.add_node(c, &format!("{path}.parallel[{j}]"), iface, iface_name, names, ctx, true)?);
                 }
                 Node::Parallel(ids)
             }

@@ -11,8 +11,10 @@
 //! peaks there, but does not end the step. Dormand–Prince stages use the elements' frozen
 //! laws (the committed regime continued smoothly, see
 //! [`crate::element::Element::frozen_force`]: a rubber's branch and piece of curve, the
-//! elastic line of a spring, an unbroken bolt, a tube or a car body below yield; a hydraulic
-//! buffer at rest stays at rest in them, see [`crate::element::Element::rests`]): when only
+//! elastic line of a spring, an unbroken bolt, a tube or a car body below yield, a flowing
+//! tube's flow on its piece of plateau, a moving hydraulic buffer's piece of its map
+//! ([`crate::element::Element::frozen_velocity`]); a hydraulic buffer at rest stays at rest in
+//! them, see [`crate::element::Element::rests`]): when only
 //! elements with a frozen law switched, the state there is the step's continuous extension;
 //! otherwise, and always with RK4, the step is taken again up to the switch.
 use crate::element::{flag, Element, LeafState};

@@ -97,12 +97,24 @@ impl FrozenChain {
                     ch.f_max = ch.f_max.min(f_max);
                     ch.slack_force = ch.slack_force.max(k * slack);
                 }
-                // (the curved member is a rubber: a flowing tube is none, see Eval::plateau_force)
+                // (the curved member is a rubber: a series with a flowing tube takes the long
+                // way, see Eval::plateau_force)
                 None if Element::can_freeze(&prep[l]) && matches!(m.leaves[l].element, Element::Rubber(_)) && ch.curved.is_none() => ch.curved = Some(l),
                 None => return None,
             }
         }
         Some(ch)
+    }
+}
+
+/// The constants of leaf `l` in committed state `c` ([`Element::prepare_frozen`]), without a
+/// held force inside a parallel group ([`Prepared::without_held_force`]).
+fn prepare(m: &Model, l: usize, c: &LeafState, kink_min_change: f64, frozen_slack: f64) -> Prepared {
+    let p = m.leaves[l].element.prepare_frozen(c, kink_min_change, frozen_slack);
+    if m.leaves[l].in_parallel {
+        p.without_held_force()
+    } else {
+        p
     }
 }
 
@@ -131,7 +143,7 @@ pub struct History {
 impl History {
     pub fn initial(m: &Model, kink_min_change: f64, frozen_slack: f64) -> History {
         let leaves = vec![LeafState::default(); m.leaves.len()];
-        let prep: Vec<Prepared> = m.leaves.iter().zip(&leaves).map(|(leaf, c)| leaf.element.prepare_frozen(c, kink_min_change, frozen_slack)).collect();
+        let prep: Vec<Prepared> = leaves.iter().enumerate().map(|(l, c)| prepare(m, l, c, kink_min_change, frozen_slack)).collect();
         History {
             kink_min_change,
             frozen_slack,
@@ -152,7 +164,7 @@ impl History {
         for (l, leaf) in m.leaves.iter().enumerate() {
             // a state unchanged in what the constants depend on (bit for bit) keeps them
             if !leaf.element.same_preparation(&self.leaves[l], &end.leaves[l]) {
-                self.prep[l] = leaf.element.prepare_frozen(&end.leaves[l], self.kink_min_change, self.frozen_slack);
+                self.prep[l] = prepare(m, l, &end.leaves[l], self.kink_min_change, self.frozen_slack);
                 self.preparations += 1;
                 self.prep_count[l] = self.preparations;
             }
@@ -532,11 +544,12 @@ impl<'a> Eval<'a> {
         if !self.frozen {
             return Ok(None);
         }
-        let held = statics.iter().enumerate().find_map(|(i, &k)| match self.m.nodes[k] {
+        // the weakest, should two hold (the other then stays below its plateau)
+        let held = statics.iter().enumerate().filter_map(|(i, &k)| match self.m.nodes[k] {
             Node::Leaf(l) => self.h.prep[l].plateau().map(|f| (i, f)),
             _ => None,
         });
-        let Some((i, f)) = held else { return Ok(None) };
+        let Some((i, f)) = held.min_by(|a, b| a.1.total_cmp(&b.1)) else { return Ok(None) };
         let mut others = 0.0;
         for (j, &k) in statics.iter().enumerate() {
             if j != i {
@@ -910,8 +923,9 @@ fn eval_ifaces(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut
 }
 
 /// The cars of the interfaces `ifaces` and every interface that pushes one of them, evaluated
-/// at (t, y) into `out` (as [`eval_ifaces`]), with the accelerations of those cars: what a
-/// turn inside those interfaces can make a peak of. Returns the interfaces and the cars.
+/// at (t, y) into `out` (on the ordinary laws, with their elements' states), with the
+/// accelerations of those cars: what a turn inside those interfaces can make a peak of.
+/// Returns the interfaces and the cars.
 #[allow(clippy::too_many_arguments)]
 pub fn eval_around(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch, ifaces: &[usize]) -> Result<(Vec<usize>, Vec<usize>)> {
     let mut cars: Vec<usize> = ifaces.iter().flat_map(|&i| [m.interfaces[i].rear, m.interfaces[i].front]).flatten().collect();

@@ -199,21 +199,21 @@ impl Table {
         }
     }
 
-    /// Inverse of [`Table::piece_eval`] on a piece whose slopes are all positive: x at y, and
-    /// dx/dy there.
+    /// Inverse of [`Table::piece_eval`] on a piece whose slopes are all positive (the rest of
+    /// the curve may fall): x at y, and dx/dy there.
     pub fn piece_inverse(&self, piece: (u32, u32), y: f64) -> (f64, f64) {
         let (lo, hi) = (piece.0 as usize, piece.1 as usize);
-        let (ya, yb) = (self.eval(self.x[lo]), self.eval(self.x[hi]));
-        let line = |x0: f64, y0: f64, k: f64| (x0 + (y - y0) / k, 1.0 / k);
-        if y < ya {
-            line(self.x[lo], ya, self.k[lo])
-        } else if y > yb {
-            line(self.x[hi], yb, self.k[hi - 1])
-        } else {
-            let x = self.inverse(y).clamp(self.x[lo], self.x[hi]);
-            let k = self.slope(x);
-            (x, if k > 0.0 { 1.0 / k } else { f64::INFINITY })
+        // the last segment of the piece that starts at or below y (the first one below it)
+        let (mut a, mut b) = (lo, hi - 1);
+        while a < b {
+            let m = (a + b).div_ceil(2);
+            if self.y[m] <= y {
+                a = m;
+            } else {
+                b = m - 1;
+            }
         }
+        (self.x[a] + (y - self.y[a]) / self.k[a], 1.0 / self.k[a])
     }
 
     /// Exact integral of the interpolant from x[0] to x.

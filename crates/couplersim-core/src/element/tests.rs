@@ -521,6 +521,32 @@ fn tube_frozen_law_follows_its_flow() {
     // with no kink to end the piece, it is flat in part: no frozen law
     let whole = rising.prepare_frozen(&c, 2.0, 0.0);
     assert!(!Element::can_freeze(&whole) && rising.frozen_force(&c, &whole, 0.05).is_none());
+
+    // a plateau that dips (300, 400, 350, 500, 600, 700, 800 kN every 20 mm; k = 1e8): flowing
+    // at 50 mm on the rising piece from 40 mm on (the knots at 20 and 40 mm bend it by more
+    // than 50 %), whose forces the curve also passes before the dip: the inverse keeps to the
+    // piece
+    let dipping = el(ElementKind::DeformationTube {
+        k: 1e8,
+        trigger_force: 4.5e5,
+        plateau_stroke: vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12],
+        plateau_force: vec![3e5, 4e5, 3.5e5, 5e5, 6e5, 7e5, 8e5],
+    });
+    let c = walk_to(&dipping, &v0(), 0.05 + 4.25e5 / 1e8, 60);
+    assert_eq!(c.branch, branch::PLASTIC);
+    assert_close!(c.p, 0.05, 1e-6, 0.0);
+    let k_c = dipping.prepare_frozen(&c, 0.5, 0.0);
+    assert!(Element::can_freeze(&k_c));
+    for d in [c.d, 0.06, 0.07, 0.1, 0.1279] {
+        let f = dipping.frozen_force(&c, &k_c, d).unwrap();
+        assert_close!(f, dipping.trial(&c, d, 1.0).f, 1e-12, 1e-6, "d {d}");
+        assert_close!(dipping.frozen_deflection(&c, &k_c, f).unwrap().0, d, 1e-12, 1e-15, "d {d}");
+    }
+    // 380 kN, which the curve passes before the dip as well: on the piece's first segment,
+    // from (43.5 mm, 350 kN) at the slope 7.5e6/1.075 of the flow (the curve's first segment
+    // has it at 10.8 mm)
+    let (x, _) = dipping.frozen_deflection(&c, &k_c, 3.8e5).unwrap();
+    assert_close!(x, 0.0435 + 3e4 / (7.5e6 / 1.075), 1e-12, 1e-15);
 }
 
 #[test]
