@@ -672,8 +672,8 @@ fn describe(m: &Model, lay: &Layout, i: usize) -> String {
 /// Simulate the compiled model. `progress(t)` is called now and then with the simulated time;
 /// returning false cancels the run. On a machine of more than one core, the output samples
 /// inside the steps are evaluated on a thread of their own while the steps go on: the same
-/// result as [`simulate_with`] bit for bit (the heavy collision: about 1.3 times the time of a
-/// run without series, against 1.8 times with the samples on the stepping thread).
+/// result as [`simulate_with`] bit for bit (the heavy collision: about 1.3 to 1.5 times the time
+/// of a run without series, against 1.9 times with the samples on the stepping thread).
 pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
     let aside = o.output_dt.is_some() && crate::batch::default_threads() > 1;
     run(m, o, true, aside, progress)
