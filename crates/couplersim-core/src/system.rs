@@ -1033,6 +1033,33 @@ mod tests {
         NodeSpec::Element(ElementSpec { name: name.into(), category: Category::Coupler, model })
     }
 
+    /// Two cars of 40 t, "a" at 2 m/s behind "b" at rest, joined by `assembly`.
+    fn two_cars(name: &str, assembly: NodeSpec) -> Model {
+        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
+        let spec = ModelSpec {
+            name: name.into(),
+            gravity: 9.81,
+            cars: vec![car("a", 2.0), car("b", 0.0)],
+            friction: Default::default(),
+            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
+        };
+        Model::compile(&spec).unwrap()
+    }
+
+    /// A hydraulic buffer "hydraulic" of 0.1 m stroke, its map up to 2 m/s.
+    fn hydraulic() -> NodeSpec {
+        el(
+            "hydraulic",
+            ElementKind::HydraulicBuffer {
+                stroke: vec![0.0, 0.05, 0.1],
+                velocity: vec![0.0, 1.0, 2.0],
+                force: vec![vec![50e3, 60e3, 100e3], vec![150e3, 170e3, 250e3], vec![250e3, 280e3, 450e3]],
+                return_damping: 1e5,
+                extrapolation: crate::element::Extrapolation::Quadratic,
+            },
+        )
+    }
+
     /// Two cars joined by rubber buffer + tube + spring in series, compressed by `u` (m) and
     /// committed there (at 20 mm on the rubber's loading curve; at 0.2 m with the tube
     /// flowing), the frozen laws' pieces of curve ending at the knots that bend it by more
@@ -1051,15 +1078,7 @@ mod tests {
             el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 900e3, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![800e3, 800e3] }),
             el("spring", ElementKind::LinearSpring { k: 5e7 }),
         ]);
-        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
-        let spec = ModelSpec {
-            name: "chain".into(),
-            gravity: 9.81,
-            cars: vec![car("a", 2.0), car("b", 0.0)],
-            friction: Default::default(),
-            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
-        };
-        let m = Model::compile(&spec).unwrap();
+        let m = two_cars("chain", assembly);
         let lay = Layout::of(&m);
         let mut h = History::initial(&m, kinks, 1e-9);
         let mut y = vec![0.0; lay.len];
@@ -1082,26 +1101,9 @@ mod tests {
     fn hydraulic_chain(stroke: f64, force: f64) -> (Model, Layout, History, Vec<f64>) {
         let assembly = NodeSpec::Series(vec![
             el("spring", ElementKind::LinearSpring { k: 5e7 }),
-            el(
-                "hydraulic",
-                ElementKind::HydraulicBuffer {
-                    stroke: vec![0.0, 0.05, 0.1],
-                    velocity: vec![0.0, 1.0, 2.0],
-                    force: vec![vec![50e3, 60e3, 100e3], vec![150e3, 170e3, 250e3], vec![250e3, 280e3, 450e3]],
-                    return_damping: 1e5,
-                    extrapolation: crate::element::Extrapolation::Quadratic,
-                },
-            ),
+            hydraulic(),
         ]);
-        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
-        let spec = ModelSpec {
-            name: "hydraulic".into(),
-            gravity: 9.81,
-            cars: vec![car("a", 2.0), car("b", 0.0)],
-            friction: Default::default(),
-            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
-        };
-        let m = Model::compile(&spec).unwrap();
+        let m = two_cars("hydraulic", assembly);
         let lay = Layout::of(&m);
         let mut h = History::initial(&m, 0.05, 0.0);
         let mut y = vec![0.0; lay.len];
@@ -1130,15 +1132,7 @@ mod tests {
                 el("side", ElementKind::LinearSpring { k: 1e6 }),
             ]),
         ]);
-        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
-        let spec = ModelSpec {
-            name: "parallel".into(),
-            gravity: 9.81,
-            cars: vec![car("a", 2.0), car("b", 0.0)],
-            friction: Default::default(),
-            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
-        };
-        let m = Model::compile(&spec).unwrap();
+        let m = two_cars("parallel", assembly);
         let lay = Layout::of(&m);
         // every knot a kink: the rubber's frozen piece is its segment 20–40 mm
         let mut h = History::initial(&m, 0.0, 0.0);
@@ -1175,28 +1169,11 @@ mod tests {
         let assembly = NodeSpec::Series(vec![
             el("spring", ElementKind::LinearSpring { k }),
             NodeSpec::Parallel(vec![
-                el(
-                    "hydraulic",
-                    ElementKind::HydraulicBuffer {
-                        stroke: vec![0.0, 0.05, 0.1],
-                        velocity: vec![0.0, 1.0, 2.0],
-                        force: vec![vec![50e3, 60e3, 100e3], vec![150e3, 170e3, 250e3], vec![250e3, 280e3, 450e3]],
-                        return_damping: 1e5,
-                        extrapolation: crate::element::Extrapolation::Quadratic,
-                    },
-                ),
+                hydraulic(),
                 el("damper", ElementKind::LinearDamper { c: c_d }),
             ]),
         ]);
-        let car = |name: &str, v: f64| CarSpec { name: name.into(), train: "A".into(), mass: 40e3, velocity: v, braked: false, friction: None };
-        let spec = ModelSpec {
-            name: "hydraulic in parallel".into(),
-            gravity: 9.81,
-            cars: vec![car("a", 2.0), car("b", 0.0)],
-            friction: Default::default(),
-            interfaces: vec![InterfaceSpec { name: "a-b".into(), rear: "a".into(), front: "b".into(), assembly }],
-        };
-        let m = Model::compile(&spec).unwrap();
+        let m = two_cars("hydraulic in parallel", assembly);
         let lay = Layout::of(&m);
         let hyd = 1;
         assert!(matches!(m.leaves[hyd].element, Element::Hydraulic { .. }));
