@@ -1197,17 +1197,8 @@ impl Element {
     /// ordinary one. None where the element has no such continuation.
     #[inline]
     pub fn frozen_velocity(&self, c: &LeafState, k_c: &Prepared, s: f64, f: f64) -> Option<f64> {
-        match self {
-            Element::Hydraulic { map, c_ret } if k_c.freezable => {
-                let strokes = (k_c.piece.0 as usize, k_c.piece.1 as usize);
-                Some(if c.branch == branch::STROKING {
-                    map.piece_velocity_for_force(strokes, (k_c.rows.0 as usize, k_c.rows.1 as usize), s, f)
-                } else {
-                    (f - map.piece_static_force(strokes, s)) / c_ret
-                })
-            }
-            _ => None,
-        }
+        let (map, c_ret, strokes, rows) = self.frozen_map(k_c)?;
+        Some(if c.branch == branch::STROKING { map.piece_velocity_for_force(strokes, rows, s, f) } else { (f - map.piece_static_force(strokes, s)) / c_ret })
     }
 
     /// Force at deflection `s` and rate `v` of the frozen law of [`Element::frozen_velocity`]
@@ -1216,15 +1207,17 @@ impl Element {
     /// its regime. None where the element has no frozen law.
     #[inline]
     pub fn frozen_rate_force(&self, c: &LeafState, k_c: &Prepared, s: f64, v: f64) -> Option<f64> {
+        let (map, c_ret, strokes, rows) = self.frozen_map(k_c)?;
+        Some(if c.branch == branch::STROKING { map.piece_force(strokes, rows, s, v) } else { map.piece_static_force(strokes, s) + c_ret * v })
+    }
+
+    /// A rate element with a frozen law (`k_c` from [`Element::prepare_frozen`]), a hydraulic
+    /// buffer: its map, its return damping and the knots (lo, hi) of its piece of the map's
+    /// strokes and velocities.
+    #[inline]
+    fn frozen_map(&self, k_c: &Prepared) -> Option<(&ForceMap, f64, Knots, Knots)> {
         match self {
-            Element::Hydraulic { map, c_ret } if k_c.freezable => {
-                let strokes = (k_c.piece.0 as usize, k_c.piece.1 as usize);
-                Some(if c.branch == branch::STROKING {
-                    map.piece_force(strokes, (k_c.rows.0 as usize, k_c.rows.1 as usize), s, v)
-                } else {
-                    map.piece_static_force(strokes, s) + c_ret * v
-                })
-            }
+            Element::Hydraulic { map, c_ret } if k_c.freezable => Some((map, *c_ret, (k_c.piece.0 as usize, k_c.piece.1 as usize), (k_c.rows.0 as usize, k_c.rows.1 as usize))),
             _ => None,
         }
     }
@@ -1304,11 +1297,14 @@ fn hydraulic_frozen_law(map: &ForceMap, c: &LeafState, min_change: f64) -> Optio
     Some(HydraulicPiece { strokes, rows, rates })
 }
 
-/// [`hydraulic_frozen_law`]: the knots (lo, hi) of the piece's strokes and velocities, and the
-/// rates over which the regime lasts.
+/// The knots (lo, hi) that bound a piece of a table or of a map's strokes or velocities.
+type Knots = (usize, usize);
+
+/// [`hydraulic_frozen_law`]: the knots of the piece's strokes and velocities, and the rates
+/// over which the regime lasts.
 struct HydraulicPiece {
-    strokes: (usize, usize),
-    rows: (usize, usize),
+    strokes: Knots,
+    rows: Knots,
     rates: (f64, f64),
 }
 
