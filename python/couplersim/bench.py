@@ -18,7 +18,7 @@ median of ``repeat`` runs):
   rigid wall, 1 s, dopri5 rtol 1e-5: cost per car per simulated second.
 * **B4** — a batch of ``runs`` variants of the heavy collision (speed 20–30 km/h, car masses
   ±10 %, tube force levels ±10 %) through :func:`couplersim.simulate_many` on one thread and
-  on all cores: runs per second and the speed-up.
+  on all cores, in turn over four slices of the batch: runs per second and the speed-up.
 
 ``quick=True`` makes everything small (one run each; the heavy collision of B1, B2 and B4 over
 its first impact only, 0.05 s; B3 with 10 and 100 cars over 0.2 s; B4 20 runs) so that a test
@@ -78,6 +78,8 @@ B3_SPEED_KMH = 10.0
 B4_RUNS = 1000
 B4_RUNS_QUICK = 20
 B4_SEED = 5
+#: B4 times one thread and all cores in turn over this many slices of its batch
+B4_ROUNDS = 4
 #: the repetitions of each timing (default; quick: 1)
 REPEAT = 3
 #: a timing stops repeating once it has spent this long (s); it always makes one run
@@ -578,14 +580,29 @@ def bench_b4(base: Any, runs: int, opts: dict[str, Any], threads: int, say: Prin
     say(f"B4: batch of {runs} heavy-collision variants (speed 20-30 km/h, masses and tube forces +-10 %), "
         f"{opts['t_end']:g} s simulated each, {opts['solver']} rtol {opts.get('rtol', '-')}")
     models = variants(base, runs)
-    t0 = time.perf_counter()
-    one = cs.simulate_many(models, threads=1, **opts)
-    t_one = time.perf_counter() - t0
+    # the two settings side by side: over B4_ROUNDS slices of the batch, in turn one thread
+    # first and all cores first, so that a change of the machine's speed during the case (seen
+    # here: up to 30 %) falls on both alike
+    rounds = max(1, min(B4_ROUNDS, runs))
+    bounds = [runs * k // rounds for k in range(rounds + 1)]
+    one: list[Any] = []
+    allc: list[Any] = []
+    t_one = t_all = 0.0
+    round_speedups = []
+    for k in range(rounds):
+        part = models[bounds[k]:bounds[k + 1]]
+        wall = {}
+        for n_threads in ((1, None) if k % 2 == 0 else (None, 1)):
+            t0 = time.perf_counter()
+            entries = cs.simulate_many(part, threads=n_threads, **opts)
+            wall[n_threads] = time.perf_counter() - t0
+            (one if n_threads == 1 else allc).extend(entries)
+        t_one += wall[1]
+        t_all += wall[None]
+        round_speedups.append(wall[1] / wall[None])
     say(f"  1 thread: {_fmt_s(t_one)}, {runs / t_one:.2f} runs/s")
-    t0 = time.perf_counter()
-    allc = cs.simulate_many(models, threads=None, **opts)
-    t_all = time.perf_counter() - t0
-    say(f"  all cores ({threads} threads): {_fmt_s(t_all)}, {runs / t_all:.2f} runs/s")
+    say(f"  all cores ({threads} threads): {_fmt_s(t_all)}, {runs / t_all:.2f} runs/s "
+        f"(speed-up by round of {runs // rounds} runs: {', '.join(f'{x:.2f}' for x in round_speedups)})")
     failed = [e for e in allc if isinstance(e, cs.batch.BatchError)]
     identical = all(
         type(a) is type(b) and (not isinstance(a, cs.batch.BatchRun) or _comparable(a.summary) == _comparable(b.summary))  # type: ignore[union-attr]
@@ -612,6 +629,8 @@ def bench_b4(base: Any, runs: int, opts: dict[str, Any], threads: int, say: Prin
         "runs_per_s_all_cores": runs / t_all,
         "speedup": t_one / t_all,
         "threads": threads,
+        "rounds": rounds,
+        "speedup_by_round": round_speedups,
         "wall_s_one_core": t_one,
         "wall_s_all_cores": t_all,
         "failed_runs": len(failed),

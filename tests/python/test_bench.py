@@ -57,6 +57,9 @@ def test_quick_bench_writes_the_json(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert b4["runs"] == 4
     for k in ("runs_per_s_one_core", "runs_per_s_all_cores", "speedup", "threads"):
         assert b4[k] > 0
+    # the two settings in turn over slices of the batch: the speed-up is that of the sums
+    assert b4["rounds"] == len(b4["speedup_by_round"]) == 4
+    assert min(b4["speedup_by_round"]) <= b4["speedup"] <= max(b4["speedup_by_round"])
     assert b4["failed_runs"] == 0
     assert b4["same_summaries_one_and_all_cores"] is True
 
