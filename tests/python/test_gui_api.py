@@ -318,7 +318,10 @@ def test_compare(client: TestClient) -> None:
 
 
 def test_queue_cancel_and_failure(client: TestClient) -> None:
+    # RK4 at 10 us: several seconds of stepping, so that the cancel lands inside the run
+    # (at the scenario's 0.1 ms the whole run can end before it)
     long = heavy_doc(client, duration=5.0)
+    long["solver"]["dt_ms"] = 0.01
     r1 = client.post("/api/runs", json={"doc": long}).json()["id"]
     r2 = client.post("/api/runs", json={"doc": long}).json()["id"]
     t0 = time.monotonic()
@@ -328,7 +331,10 @@ def test_queue_cancel_and_failure(client: TestClient) -> None:
     # the second waits in the queue (one worker) and is cancelled before it starts
     assert client.get(f"/api/runs/{r2}").json()["state"] == "queued"
     assert client.post(f"/api/runs/{r2}/cancel").json()["state"] == "cancelled"
-    time.sleep(0.5)
+    # once it is under way
+    while client.get(f"/api/runs/{r1}").json()["progress"] <= 0.0:
+        assert time.monotonic() - t0 < 30
+        time.sleep(0.02)
     assert client.post(f"/api/runs/{r1}/cancel").status_code == 200
     st = wait(client, r1, timeout=30)
     assert st["state"] == "cancelled" and "cancelled at t =" in st["error"]

@@ -268,12 +268,13 @@ def test_compare_two_runs(page: object, server: str) -> None:
 
 
 def test_cancel_button(page: object) -> None:
-    """A long run (the full 5 s of the heavy collision) cancelled from the page."""
+    """A long run (the full 5 s of the heavy collision, RK4 at 10 us: several seconds, so that
+    the cancel lands inside it) cancelled from the page."""
     pg = page
     pg.click("#open-example")  # type: ignore[attr-defined]
     pg.wait_for_selector("#scenario-status.ok", timeout=20000)  # type: ignore[attr-defined]
-    pg.fill("#f-dt", "0.05")  # type: ignore[attr-defined]
-    pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('dt_ms = 0.05')", timeout=10000)  # type: ignore[attr-defined]
+    pg.fill("#f-dt", "0.01")  # type: ignore[attr-defined]
+    pg.wait_for_function("() => document.querySelector('#toml-text').value.includes('dt_ms = 0.01')", timeout=10000)  # type: ignore[attr-defined]
     pg.click("#run-btn")  # type: ignore[attr-defined]
     pg.wait_for_function("() => /running/.test(document.querySelector('#scenario-run-label').textContent)", timeout=30000)  # type: ignore[attr-defined]
     pg.click("#scenario-run-cancel")  # type: ignore[attr-defined]
