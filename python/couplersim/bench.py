@@ -582,7 +582,7 @@ def bench_b4(base: Any, runs: int, opts: dict[str, Any], threads: int, say: Prin
     models = variants(base, runs)
     # the two settings side by side: over B4_ROUNDS slices of the batch, in turn one thread
     # first and all cores first, so that a change of the machine's speed during the case (seen
-    # here: up to 30 %) falls on both alike
+    # here: by tens of percent within minutes) falls on both alike
     rounds = max(1, min(B4_ROUNDS, runs))
     bounds = [runs * k // rounds for k in range(rounds + 1)]
     one: list[Any] = []
