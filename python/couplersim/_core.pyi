@@ -1,6 +1,6 @@
 """Type stubs of the compiled binding (crates/couplersim-py)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 __version__: str
@@ -22,6 +22,14 @@ class Cancelled(CouplerSimError):
 def simulate_json(
     model_json: str, options_json: str, progress: Callable[[float], Any] | None = None
 ) -> dict[str, Any]: ...
+def simulate_many_stream(
+    jobs: Iterable[tuple[int, str]],
+    count: int,
+    options_json: str,
+    threads: int = 0,
+    full: bool = False,
+    on_result: Callable[[int, dict[str, Any]], Any] | None = None,
+) -> None: ...
 def validate_json(model_json: str) -> None: ...
 def canonical_model_json(model_json: str) -> str: ...
 def schema_version() -> str: ...

@@ -10,13 +10,19 @@
 order**: a :class:`BatchRun` when the run succeeded, a :class:`BatchError` when it did not. A
 failed run (an invalid model, a run that stops early, a scenario file that cannot be read)
 never stops the others.
+
+The Python part of each run (writing its model's JSON, making its entry from the summary) is
+done on the calling thread while the workers run: each model's JSON is written once a worker
+is about to be free, and each entry is made as its run ends. So it overlaps the runs instead
+of coming before and after them all (about 3 ms a run for the heavy collision, which on many
+cores would otherwise bound the batch's speed).
 """
 
 from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union
@@ -160,34 +166,38 @@ def simulate_many(
 
     items = list(models)
     entries: list[BatchEntry | None] = [None] * len(items)
-    objects: list[Any] = []
-    texts: list[str] = []
-    slots: list[int] = []
-    for i, m in enumerate(items):
-        try:
-            obj, text = _resolve(m)
-        except Exception as e:  # a model that cannot even be read fails alone
-            entries[i] = _error(i, e)
-            continue
-        objects.append(obj)
-        texts.append(text)
-        slots.append(i)
+    objects: dict[int, Any] = {}
 
-    raw_entries = _core.simulate_many_json(texts, json.dumps(opts), n_threads, bool(full)) if texts else []
-    for i, obj, raw in zip(slots, objects, raw_entries):
-        if "error" in raw:
-            exc = raw.get("exception")
-            entries[i] = BatchError(index=i, error=str(raw["error"]), message=str(raw.get("message", "")), exception=exc)
-        elif full:
-            result = Result(raw, model=obj, options=opts)
-            entries[i] = BatchRun(index=i, summary=result.summary, result=result)
-        else:
-            summary: dict[str, Any] = json.loads(raw["summary_json"]) or {}
-            summary["solver"] = json.loads(raw["stats_json"])
-            summary["events"] = json.loads(raw["events_json"])
-            entries[i] = BatchRun(index=i, summary=summary)
+    def jobs() -> Iterator[tuple[int, str]]:
+        # each model's JSON is written while the runs before it go on in the core
+        for i, m in enumerate(items):
+            try:
+                obj, text = _resolve(m)
+            except Exception as e:  # a model that cannot even be read fails alone
+                entries[i] = _error(i, e)
+                continue
+            objects[i] = obj
+            yield i, text
+
+    def on_result(i: int, raw: dict[str, Any]) -> None:
+        entries[i] = _entry(i, objects.pop(i), raw, opts, full)
+
+    _core.simulate_many_stream(jobs(), len(items), json.dumps(opts), n_threads, bool(full), on_result)
     assert all(e is not None for e in entries), "one entry per model"
     return [e for e in entries if e is not None]
+
+
+def _entry(i: int, obj: Any, raw: dict[str, Any], opts: dict[str, Any], full: bool) -> BatchEntry:
+    """The entry of run i (model ``obj``) from what the core handed back."""
+    if "error" in raw:
+        return BatchError(index=i, error=str(raw["error"]), message=str(raw.get("message", "")), exception=raw.get("exception"))
+    if full:
+        result = Result(raw, model=obj, options=opts)
+        return BatchRun(index=i, summary=result.summary, result=result)
+    summary: dict[str, Any] = json.loads(raw["summary_json"]) or {}
+    summary["solver"] = json.loads(raw["stats_json"])
+    summary["events"] = json.loads(raw["events_json"])
+    return BatchRun(index=i, summary=summary)
 
 
 __all__ = ["simulate_many", "BatchRun", "BatchError", "BatchEntry", "BatchModel"]

@@ -149,3 +149,23 @@ def test_ctrl_c_interrupts_a_batch() -> None:
     interrupted_within(3.0, lambda: cs.simulate_many([wall_model(), wall_model()], threads=2, solver="rk4", dt=1e-7, t_end=3.0))
     # the extension still works, and a batch returns as soon as its runs are done
     assert isinstance(cs.simulate_many([wall_model()], t_end=0.01)[0], BatchRun)
+
+
+def test_models_are_written_while_the_runs_go_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    # with one worker at most three runs are on their way (one running, two waiting), so the
+    # fifth model's JSON is written only after the first run has ended and made its entry
+    from couplersim import batch
+
+    order: list[str] = []
+    resolve, entry = batch._resolve, batch._entry
+    monkeypatch.setattr(batch, "_resolve", lambda m: (order.append("model"), resolve(m))[1])
+    monkeypatch.setattr(batch, "_entry", lambda *a: (order.append("entry"), entry(*a))[1])
+    models = [wall_model(v0=1.0 + 0.1 * i) for i in range(6)]
+    runs = cs.simulate_many(iter(models), threads=1, t_end=0.05)
+    assert [r.index for r in runs] == list(range(6)) and all(isinstance(r, BatchRun) for r in runs)
+    assert order.count("model") == 6 and order.count("entry") == 6
+    fifth_model = [k for k, what in enumerate(order) if what == "model"][4]
+    assert order.index("entry") < fifth_model, order
+    # the same figures as runs one by one
+    for r, m in zip(runs, models):
+        assert _comparable(r.summary) == _comparable(cs.simulate_many([m], t_end=0.05)[0].summary)

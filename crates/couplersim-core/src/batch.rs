@@ -1,11 +1,13 @@
 //! Many runs at once, on all cores: one model per run, shared options, results in input order.
-//! A run that fails (or panics) gives an error for that run only.
+//! A run that fails (or panics) gives an error for that run only. The runs are done by a pool of
+//! workers ([`pool`]) that takes them as they come.
 use crate::error::{Result, SimError};
 use crate::model::{Model, ModelSpec};
 use crate::result::SimResult;
 use crate::solver::{simulate_with, Options};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::Mutex;
 
 /// Number of worker threads to use when the caller gives 0.
@@ -19,30 +21,55 @@ pub fn default_threads() -> usize {
 /// memory stays small however many runs there are, and no output samples are evaluated.
 pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, cancel: &AtomicBool, series: bool) -> Vec<Result<SimResult>> {
     let n = specs.len();
+    let (jobs, waiting) = mpsc::channel();
+    for job in specs.iter().enumerate() {
+        let _ = jobs.send(job);
+    }
+    drop(jobs);
+    let (done, outcomes) = mpsc::channel();
     let threads = if threads == 0 { default_threads() } else { threads }.clamp(1, n.max(1));
-    let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<Result<SimResult>>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    pool(waiting, done, threads, |_, spec| run_one(spec, options, series, cancel));
+    let mut slots: Vec<Option<Result<SimResult>>> = (0..n).map(|_| None).collect();
+    for (i, outcome) in outcomes {
+        slots[i] = Some(outcome);
+    }
+    slots.into_iter().map(|r| r.expect("every run has a result")).collect()
+}
+
+/// One run of a batch: compile and simulate `spec`. Once `cancel` is set it ends with
+/// `Cancelled` (at once, or inside the run); a panic gives an `Internal` error.
+pub fn run_one(spec: &ModelSpec, options: &Options, series: bool, cancel: &AtomicBool) -> Result<SimResult> {
+    if cancel.load(Ordering::Relaxed) {
+        return Err(SimError::Cancelled { time_s: 0.0 });
+    }
+    catch_unwind(AssertUnwindSafe(|| {
+        let model = Model::compile(spec)?;
+        simulate_with(&model, options, series, &mut |_| !cancel.load(Ordering::Relaxed))
+    }))
+    .unwrap_or_else(|p| Err(SimError::Internal { reason: panic_message(p) }))
+}
+
+/// `threads` workers (0: one per core) that do `work(index, job)` for the jobs that come from
+/// `jobs`, in the order they come, and send each outcome with its index to `done`. Returns when
+/// `jobs` is closed and every job taken is done. The jobs may still be coming while the first
+/// are done: a caller that prepares them one by one (the Python binding: each model's JSON)
+/// does so while the workers run.
+pub fn pool<J: Send, R: Send>(jobs: Receiver<(usize, J)>, done: Sender<(usize, R)>, threads: usize, work: impl Fn(usize, J) -> R + Sync) {
+    let threads = if threads == 0 { default_threads() } else { threads };
+    let (jobs, work) = (&Mutex::new(jobs), &work);
     std::thread::scope(|s| {
         for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                if i >= n {
+            let done = done.clone();
+            s.spawn(move || loop {
+                // (the lock is held while waiting for a job: one worker waits at a time)
+                let next = jobs.lock().unwrap_or_else(|e| e.into_inner()).recv();
+                let Ok((i, job)) = next else { break };
+                if done.send((i, work(i, job))).is_err() {
                     break;
                 }
-                let outcome = if cancel.load(Ordering::Relaxed) {
-                    Err(SimError::Cancelled { time_s: 0.0 })
-                } else {
-                    catch_unwind(AssertUnwindSafe(|| {
-                        let model = Model::compile(&specs[i])?;
-                        simulate_with(&model, options, series, &mut |_| !cancel.load(Ordering::Relaxed))
-                    }))
-                    .unwrap_or_else(|p| Err(SimError::Internal { reason: panic_message(p) }))
-                };
-                *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(outcome);
             });
         }
     });
-    slots.into_iter().map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner()).expect("every run has a result")).collect()
 }
 
 /// The message a panic carried (for errors that report a caught panic).
@@ -123,6 +150,31 @@ mod tests {
             let (pf, pl) = (fs.interfaces[0].peak_force_n, ls.interfaces[0].peak_force_n);
             assert!(pl <= pf && pl > pf * (1.0 - 1e-3), "peak {pl} vs {pf} with samples");
         }
+    }
+
+    /// Jobs handed over one by one while the workers run are all done, each once, with its index.
+    #[test]
+    fn a_pool_takes_the_jobs_as_they_come() {
+        let (jobs, waiting) = mpsc::channel();
+        let (done, outcomes) = mpsc::channel();
+        std::thread::scope(|s| {
+            s.spawn(|| pool(waiting, done, 3, |i, x: u64| (i, x * x, std::thread::current().id())));
+            for i in 0..40 {
+                jobs.send((i, i as u64 + 1)).unwrap();
+                if i % 10 == 0 {
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                }
+            }
+            drop(jobs);
+        });
+        let mut got: Vec<(usize, (usize, u64, std::thread::ThreadId))> = outcomes.into_iter().collect();
+        got.sort_by_key(|g| g.0);
+        assert_eq!(got.len(), 40);
+        for (k, (i, (j, sq, _))) in got.iter().enumerate() {
+            assert_eq!((*i, *j, *sq), (k, k, (k as u64 + 1).pow(2)));
+        }
+        let workers: std::collections::HashSet<_> = got.iter().map(|g| g.1 .2).collect();
+        assert!(workers.len() <= 3, "{} workers", workers.len());
     }
 
     #[test]

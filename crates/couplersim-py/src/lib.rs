@@ -9,8 +9,9 @@ use couplersim_core::element::branch;
 use couplersim_core::{Model, ModelSpec, Options, SimError, SimResult};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyBytes, PyDict, PyList};
+use pyo3::types::{PyBool, PyBytes, PyDict};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 pyo3::create_exception!(couplersim._core, CouplerSimError, PyException, "Base class of all couplersim errors.");
@@ -235,73 +236,117 @@ fn error_entry<'py>(py: Python<'py>, err: SimError) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
-/// simulate_many_json(models_json, options_json, threads=0, full=False) -> list[dict]
+/// What a worker of [`simulate_many_stream`] hands back for a run that did not fail: the whole
+/// result, or (without `full`) the summary, statistics and events already as JSON text.
+enum Finished {
+    Full(Box<SimResult>),
+    Texts([String; 3]),
+}
+
+/// simulate_many_stream(jobs, count, options_json, threads=0, full=False, on_result) -> None
 ///
-/// Run every model (JSON text each) with the same options on `threads` workers (0: one per
-/// core), the GIL released. Entry i is run i: with `full` the dict of `simulate_json`, else
-/// only `summary_json`, `stats_json` and `events_json`; a run that fails gives
-/// `{"error": <exception class name>, "message": ..., "exception": <the exception>}` and
-/// does not stop the others. Ctrl-C cancels the remaining runs and raises KeyboardInterrupt.
+/// Run the models of `jobs`, an iterable of `(index, model JSON text)` (`count` of them, at
+/// most), with the same options on `threads` workers (0: one per core), the GIL released while
+/// they run. The jobs are taken as they come, so a generator that writes each model's JSON does
+/// so while the first runs go on. `on_result(index, entry)` is called on this thread (with the
+/// GIL) for each run as it ends, in the order they end: with `full` the dict of `simulate_json`,
+/// else only `summary_json`, `stats_json` and `events_json`; a run that fails gives
+/// `{"error": <exception class name>, "message": ..., "exception": <the exception>}` and does
+/// not stop the others. Ctrl-C, or an exception raised by `jobs` or `on_result`, cancels the
+/// remaining runs and propagates once the workers have stopped.
 #[pyfunction]
-#[pyo3(signature = (models_json, options_json, threads=0, full=false))]
-fn simulate_many_json<'py>(py: Python<'py>, models_json: Vec<String>, options_json: &str, threads: usize, full: bool) -> PyResult<Bound<'py, PyList>> {
+#[pyo3(signature = (jobs, count, options_json, threads=0, full=false, on_result=None))]
+fn simulate_many_stream(py: Python<'_>, jobs: &Bound<'_, PyAny>, count: usize, options_json: &str, threads: usize, full: bool, on_result: Option<PyObject>) -> PyResult<()> {
     let opts: Options = parse(options_json, "solver").map_err(to_pyerr)?;
-    let parsed: Vec<Result<ModelSpec, SimError>> = models_json.iter().enumerate().map(|(i, t)| parse(t, &format!("models[{i}]"))).collect();
-    let specs: Vec<ModelSpec> = parsed.iter().filter_map(|p| p.as_ref().ok().cloned()).collect();
+    let threads = if threads == 0 { couplersim_core::batch::default_threads() } else { threads }.clamp(1, count.max(1));
     let cancel = AtomicBool::new(false);
-    let done = AtomicBool::new(false);
-    let mut interrupt: Option<PyErr> = None;
-    let outcome = py.allow_threads(|| {
-        // the runs go on in a thread of their own: this (the main) thread delivers Ctrl-C
-        // meanwhile, as only the main thread runs Python's signal handlers. It is woken when
-        // the runs are done (a plain sleep would hold up the return).
-        let main = std::thread::current();
-        std::thread::scope(|s| {
-            // without `full`, the runs keep no time series (and evaluate no output samples)
-            let batch = s.spawn(|| {
-                let r = catch_unwind(AssertUnwindSafe(|| couplersim_core::simulate_many(&specs, &opts, threads, &cancel, full)));
-                done.store(true, Ordering::Release);
-                main.unpark();
-                r
-            });
-            while !done.load(Ordering::Acquire) {
-                std::thread::park_timeout(SIGNAL_CHECK);
-                if done.load(Ordering::Acquire) {
-                    break;
-                }
-                if let Err(e) = Python::with_gil(|py| py.check_signals()) {
-                    interrupt = Some(e);
-                    cancel.store(true, Ordering::Relaxed);
-                    break;
-                }
-            }
-            batch.join().unwrap_or_else(|p| Err(p))
-        })
-    });
-    if let Some(e) = interrupt {
-        return Err(e);
-    }
-    let mut results = outcome.map_err(internal)?.into_iter();
-    let list = PyList::empty(py);
-    for p in parsed {
-        let entry = match p {
+    // a few jobs wait for a worker: the next is ready when one is free
+    let (to_workers, waiting) = mpsc::sync_channel::<(usize, String)>(2 * threads);
+    let (done, finished) = mpsc::channel::<(usize, Result<Finished, SimError>)>();
+    let work = |i: usize, text: String| -> Result<Finished, SimError> {
+        let spec: ModelSpec = parse(&text, &format!("models[{i}]"))?;
+        // without `full`, the runs keep no time series (and evaluate no output samples)
+        let r = couplersim_core::batch::run_one(&spec, &opts, full, &cancel)?;
+        if full {
+            return Ok(Finished::Full(Box::new(r)));
+        }
+        let js = |e: serde_json::Error| SimError::Internal { reason: format!("cannot serialise the result: {e}") };
+        Ok(Finished::Texts([
+            serde_json::to_string(&r.summary).map_err(js)?,
+            serde_json::to_string(&r.stats).map_err(js)?,
+            serde_json::to_string(&r.events).map_err(js)?,
+        ]))
+    };
+    let deliver = |py: Python<'_>, (i, outcome): (usize, Result<Finished, SimError>)| -> PyResult<()> {
+        let entry = match outcome {
             Err(e) => error_entry(py, e)?,
-            Ok(_) => match results.next().expect("one result per parsed model") {
-                Err(e) => error_entry(py, e)?,
-                Ok(r) if full => result_to_dict(py, r)?,
-                Ok(r) => {
-                    let d = PyDict::new(py);
-                    let js = |e: serde_json::Error| CouplerSimError::new_err(format!("internal error: cannot serialise the result: {e}"));
-                    d.set_item("summary_json", serde_json::to_string(&r.summary).map_err(js)?)?;
-                    d.set_item("stats_json", serde_json::to_string(&r.stats).map_err(js)?)?;
-                    d.set_item("events_json", serde_json::to_string(&r.events).map_err(js)?)?;
-                    d
-                }
-            },
+            Ok(Finished::Full(r)) => result_to_dict(py, *r)?,
+            Ok(Finished::Texts([summary, stats, events])) => {
+                let d = PyDict::new(py);
+                d.set_item("summary_json", summary)?;
+                d.set_item("stats_json", stats)?;
+                d.set_item("events_json", events)?;
+                d
+            }
         };
-        list.append(entry)?;
-    }
-    Ok(list)
+        match &on_result {
+            Some(f) => f.call1(py, (i, entry)).map(|_| ()),
+            None => Ok(()),
+        }
+    };
+    let finished = std::sync::Mutex::new(finished);
+    // the next outcome, waited for without the GIL: None when there is none within SIGNAL_CHECK
+    let next_outcome = |py: Python<'_>| -> PyResult<Option<(usize, Result<Finished, SimError>)>> {
+        match py.allow_threads(|| finished.lock().unwrap_or_else(|e| e.into_inner()).recv_timeout(SIGNAL_CHECK)) {
+            Ok(o) => Ok(Some(o)),
+            Err(mpsc::RecvTimeoutError::Timeout) => Ok(None),
+            Err(mpsc::RecvTimeoutError::Disconnected) => Err(CouplerSimError::new_err("internal error: the batch workers stopped before every run had ended")),
+        }
+    };
+    std::thread::scope(|s| {
+        let workers = s.spawn(|| couplersim_core::batch::pool(waiting, done, threads, work));
+        // feed the jobs and deliver the runs done meanwhile; waiting (for a free worker, for the
+        // last runs) wakes every SIGNAL_CHECK for Ctrl-C
+        let feed = || -> PyResult<()> {
+            let mut pending = 0usize;
+            for item in jobs.try_iter()? {
+                let mut job: (usize, String) = item?.extract()?;
+                while let Err(full) = to_workers.try_send(job) {
+                    job = match full {
+                        mpsc::TrySendError::Full(j) => j,
+                        mpsc::TrySendError::Disconnected(_) => return Err(CouplerSimError::new_err("internal error: the batch workers have stopped")),
+                    };
+                    if let Some(o) = next_outcome(py)? {
+                        pending -= 1;
+                        deliver(py, o)?;
+                    }
+                    py.check_signals()?;
+                }
+                pending += 1;
+                while let Ok(o) = finished.lock().unwrap_or_else(|e| e.into_inner()).try_recv() {
+                    pending -= 1;
+                    deliver(py, o)?;
+                }
+                py.check_signals()?;
+            }
+            drop(to_workers);
+            while pending > 0 {
+                if let Some(o) = next_outcome(py)? {
+                    pending -= 1;
+                    deliver(py, o)?;
+                }
+                py.check_signals()?;
+            }
+            Ok(())
+        };
+        let outcome = feed();
+        if outcome.is_err() {
+            cancel.store(true, Ordering::Relaxed);
+        }
+        // (the jobs' sender has gone with `feed`: the workers end once the runs they hold have)
+        py.allow_threads(|| workers.join()).map_err(internal)?;
+        outcome
+    })
 }
 
 /// validate_json(model_json) -> None: compile the model only; raises ModelError when invalid.
@@ -348,7 +393,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("Cancelled", py.get_type::<Cancelled>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(simulate_json, m)?)?;
-    m.add_function(wrap_pyfunction!(simulate_many_json, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_many_stream, m)?)?;
     m.add_function(wrap_pyfunction!(validate_json, m)?)?;
     m.add_function(wrap_pyfunction!(canonical_model_json, m)?)?;
     m.add_function(wrap_pyfunction!(schema_version, m)?)?;
