@@ -1749,8 +1749,11 @@ impl Rubber {
         let fh = s.f - self.k_solid * self.beyond(s.d) - self.k_t * s.d.min(0.0);
         let down = self.path(-1, h, fh);
         // at or under the loading curve (every state the law reaches) the way down is the
-        // neutral line to the unloading curve, then that curve: closed form
-        let along = if fh <= self.load.eval(h) && down.hs.is_finite() {
+        // neutral line to the unloading curve, then that curve: closed form. (A force on the
+        // curve that rounding has put a hair above it, as at the solid block, is on it: the
+        // way along the curve would differ by the square of the hair.)
+        let lh = self.load.eval(h);
+        let along = if fh <= lh + 1e-9 * lh.abs().max(1.0) && down.hs.is_finite() {
             self.unload.integral(0.0, down.hs) + 0.5 * (fh + self.unload.eval(down.hs)) * (h - down.hs)
         } else {
             self.path_integral(&down, 0.0, h)

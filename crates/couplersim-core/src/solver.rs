@@ -714,8 +714,8 @@ fn run(m: &Model, o: &Options, series: bool, aside: bool, progress: &mut dyn FnM
         let worker = scope.spawn(move || {
             let _taking = Taking(&inbox);
             let mut sampler = Sampler::new(m, lay, o, e0, true);
-            while let Some(batch) = inbox.take() {
-                batch.iter().for_each(|job| sampler.run(m, lay, job));
+            while let Some(mut batch) = inbox.take() {
+                batch.iter_mut().for_each(|job| sampler.run(m, lay, job));
                 let _ = done.send(batch);
             }
             sampler
@@ -725,8 +725,8 @@ fn run(m: &Model, o: &Options, series: bool, aside: bool, progress: &mut dyn FnM
         // the later half of the samples still waiting is done here meanwhile (in rows that
         // grow as they go: no room for a whole run)
         let mut later = Sampler::new(m, lay, o, e0, false);
-        for batch in rec.stop_sending() {
-            batch.iter().for_each(|job| later.run(m, lay, job));
+        for mut batch in rec.stop_sending() {
+            batch.iter_mut().for_each(|job| later.run(m, lay, job));
         }
         let mut sampler = worker.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
         sampler.append(later);
@@ -1008,13 +1008,13 @@ mod tests {
         let rest = vec![0.0; lay.len];
         // the samples at 1 and 2 ms inside a step from 0 to 2.5 ms
         let job = |y0: &[f64]| Job::Inside { first: 1, end: 3, t0: 0.0, t1: 2.5e-3, y0: y0.to_vec(), f0: rest.clone(), y1: rest.clone(), f1: rest.clone(), hist: hist.clone() };
-        sampler.run(&m, &lay, &job(&rest));
+        sampler.run(&m, &lay, &mut job(&rest));
         assert_eq!(sampler.rows(), 2);
         assert!(sampler.take_error().is_none());
         let mut broken = rest.clone();
         broken[lay.u] = f64::NAN;
-        sampler.run(&m, &lay, &job(&broken));
-        sampler.run(&m, &lay, &job(&rest));
+        sampler.run(&m, &lay, &mut job(&broken));
+        sampler.run(&m, &lay, &mut job(&rest));
         assert_eq!(sampler.rows(), 2);
         let e = sampler.take_error();
         assert!(matches!(e, Some(SimError::NonFinite { .. } | SimError::NoConvergence { .. })), "{e:?}");

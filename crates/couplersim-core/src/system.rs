@@ -144,10 +144,10 @@ impl History {
     pub fn initial(m: &Model, kink_min_change: f64, frozen_slack: f64) -> History {
         let leaves = vec![LeafState::default(); m.leaves.len()];
         let prep: Vec<Prepared> = leaves.iter().enumerate().map(|(l, c)| prepare(m, l, c, kink_min_change, frozen_slack)).collect();
-        History {
+        let mut h = History {
             kink_min_change,
             frozen_slack,
-            chains: (0..m.nodes.len()).map(|n| FrozenChain::of(m, &prep, frozen_slack, n)).collect(),
+            chains: Vec::new(),
             prep,
             prep_count: vec![0; m.leaves.len()],
             preparations: 0,
@@ -155,6 +155,16 @@ impl History {
             node_force: vec![0.0; m.nodes.len()],
             series: vec![SeriesMemo::default(); m.nodes.len()],
             modes: m.cars.iter().map(|c| if c.friction.is_some() { Mode::Stuck } else { Mode::Free }).collect(),
+        };
+        h.ensure_chains(m);
+        h
+    }
+
+    /// Build the [`FrozenChain`]s of a history that has none ([`History::for_samples`]; the
+    /// output samples use them too, [`crate::system::rhs_for_output`]).
+    pub fn ensure_chains(&mut self, m: &Model) {
+        if self.chains.is_empty() {
+            self.chains.extend((0..m.nodes.len()).map(|n| FrozenChain::of(m, &self.prep, self.frozen_slack, n)));
         }
     }
 
@@ -184,7 +194,8 @@ impl History {
     }
 
     /// A copy for the output samples, evaluations with trial states: without the frozen
-    /// chains, which only the stages use (so less to copy for a sampler aside).
+    /// chains (so less to copy for a sampler aside, which builds them itself,
+    /// [`History::ensure_chains`]).
     pub fn for_samples(&self) -> History {
         let History { leaves, node_force, series, modes, prep, chains: _, prep_count, preparations, kink_min_change, frozen_slack } = self;
         History {
@@ -283,6 +294,9 @@ struct Eval<'a> {
     /// at the trial points of an inner solve (a parallel group's deflection, the rate of a
     /// rate member that is no single element), only where its solution is evaluated
     marking: bool,
+    /// an output sample: its states go into the time series and are never committed, so the
+    /// straight members of a chain get theirs the short way ([`Eval::output_chain`])
+    output: bool,
 }
 
 impl<'a> Eval<'a> {
@@ -382,6 +396,8 @@ impl<'a> Eval<'a> {
             Node::Series { statics, rates, kinematic } => {
                 if let Some(k) = kinematic {
                     self.force(*k, d, rate)?
+                } else if let Some(f) = self.output_chain(n, statics, d, rate)? {
+                    f
                 } else if let Some(f) = self.chain_force(n, statics, d)? {
                     f
                 } else {
@@ -579,6 +595,12 @@ impl<'a> Eval<'a> {
     fn chain_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<Option<f64>> {
         // (none in a history for the samples)
         let Some(ch) = self.h.chains.get(n).copied().flatten().filter(|_| !self.states) else { return Ok(None) };
+        self.chain_solve(n, statics, &ch, target)
+    }
+
+    /// The common force of chain `ch` (node `n`) at total deflection `target`, as
+    /// [`Eval::chain_force`].
+    fn chain_solve(&mut self, n: usize, statics: &[usize], ch: &FrozenChain, target: f64) -> Result<Option<f64>> {
         let f = match ch.curved {
             None => (target - ch.p) / ch.c,
             Some(l) => {
@@ -624,6 +646,45 @@ impl<'a> Eval<'a> {
                 let Node::Leaf(l) = self.m.nodes[k] else { continue };
                 if self.h.prep[l].frozen_line().is_some_and(|(_, _, f_min, f_max)| f > f_max || f < f_min) {
                     self.mark_left(l);
+                }
+            }
+        }
+        Ok(Some(f))
+    }
+
+    /// In an output sample, a series node that is a [`FrozenChain`] of its committed laws whose
+    /// straight members are all still on
+    /// their lines at the solved force: that force, with the members' states written for the
+    /// time series. A straight member's deflection, force and work follow from its line (the
+    /// work exactly, the trapezoid along it), the rest of its state stays the committed one
+    /// (the line is its committed regime); the curved member takes its own law at the
+    /// deflection left to it. The rate is shared in proportion to the compliances. None
+    /// outside a sample, or where the long way must be taken.
+    fn output_chain(&mut self, n: usize, statics: &[usize], target: f64, rate: f64) -> Result<Option<f64>> {
+        if !self.output {
+            return Ok(None);
+        }
+        let Some(ch) = self.h.chains.get(n).copied().flatten() else { return Ok(None) };
+        let Some(f) = self.chain_solve(n, statics, &ch, target)? else { return Ok(None) };
+        // the curved member's deflection: what the lines leave of the target
+        let curved = ch.curved.map(|l| (l, target - ch.p - ch.c * f, self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f).1));
+        let c_curved = curved.map_or(0.0, |(_, _, c)| c);
+        // (a flat stretch of the curve takes all of the rate)
+        let share = |c: f64| if c_curved.is_infinite() { c.is_infinite() as u8 as f64 } else { c / (ch.c + c_curved) };
+        for &k in statics {
+            let Node::Leaf(l) = self.m.nodes[k] else { return Ok(None) };
+            self.out.node_force[k] = f;
+            match curved {
+                Some((lc, d, c)) if lc == l => {
+                    let el = &self.m.leaves[l].element;
+                    el.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate * share(c), true, &mut self.out.leaves[l]);
+                }
+                _ => {
+                    let (p, stiffness, _, _) = self.h.prep[l].frozen_line().expect("a chain's straight member is on a line");
+                    let c = &self.h.leaves[l];
+                    let d = p + f / stiffness;
+                    let work = c.work + 0.5 * (c.f + f) * (d - c.d);
+                    self.out.leaves[l] = LeafState { d, f, rate: rate * share(1.0 / stiffness), max_d: c.max_d.max(d), work, ..*c };
                 }
             }
         }
@@ -915,7 +976,7 @@ fn eval_ifaces(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false, marking: true };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false, marking: true, output: false };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
         out.iface_defl[i] = ur - uf;
     }
@@ -970,6 +1031,30 @@ pub fn rhs_part(
     only: Option<&[usize]>,
     frozen: bool,
 ) -> Result<()> {
+    evaluate(m, lay, h, t, y, dy, out, with_work, only, frozen, false)
+}
+
+/// [`rhs`] for an output sample inside a step (its states are recorded, never committed): the
+/// same forces and the same states where the time series read them (deflection, force,
+/// regime, work), the straight members of chains the short way ([`Eval::output_chain`]).
+pub fn rhs_for_output(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch) -> Result<()> {
+    evaluate(m, lay, h, t, y, dy, out, true, None, false, true)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn evaluate(
+    m: &Model,
+    lay: &Layout,
+    h: &History,
+    t: f64,
+    y: &[f64],
+    dy: &mut [f64],
+    out: &mut Scratch,
+    with_work: bool,
+    only: Option<&[usize]>,
+    frozen: bool,
+    output: bool,
+) -> Result<()> {
     let n = lay.n_cars;
     for x in out.car_accel.iter_mut() {
         *x = 0.0;
@@ -982,7 +1067,7 @@ pub fn rhs_part(
     let (dw, rest) = tail.split_at_mut(lay.w_iface - lay.w_rate);
     let (dwi, dwf) = rest.split_at_mut(lay.w_fric - lay.w_iface);
     let s = &y[lay.s..lay.w_rate];
-    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen, marking: true };
+    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen, marking: true, output };
     let mut eval_iface = |i: usize| -> Result<()> {
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
@@ -1336,6 +1421,62 @@ mod tests {
                 if a.leaves[1].branch == branch::PLASTIC && !frozen {
                     assert_eq!(a.jump[0], Some(1), "the flowing tube takes the jump");
                 }
+            }
+        }
+    }
+
+    /// An output sample gives what a full evaluation gives where the time series read it
+    /// (the forces, the cars' accelerations, each element's deflection, force, regime, work
+    /// and stored energy), to rounding: the straight members of a chain the short way, on
+    /// the rubber's loading curve, its neutral line and in tension, within and beyond the
+    /// chain's range; with the tube flowing (no chain) the long way, bit for bit. A history
+    /// for the samples builds its chains itself.
+    #[test]
+    fn an_output_sample_gives_the_states_of_a_full_evaluation() {
+        let (m, lay, h, y0) = chain(0.02, 0.0);
+        let (mf, layf, hf, yf) = chain(0.2, 0.0);
+        let (mn, layn, hn, yn) = chain_along(&[(0.02, 2.0), (0.0199, -0.1)], 0.0);
+        let (mt, layt, ht, yt) = chain_along(&[(-0.002, -0.1)], 0.0);
+        let root = m.interfaces[0].root;
+        assert!(hf.chains[root].is_none());
+        let cases = [
+            (&m, &lay, &h, &y0, 1e-3),
+            (&m, &lay, &h, &y0, 3e-2),
+            (&m, &lay, &h, &y0, -5e-3),
+            (&mf, &layf, &hf, &yf, 1e-3),
+            (&mf, &layf, &hf, &yf, -1e-3),
+            (&mn, &layn, &hn, &yn, -1e-3),
+            (&mn, &layn, &hn, &yn, 5e-5),
+            (&mn, &layn, &hn, &yn, -3e-3),
+            (&mt, &layt, &ht, &yt, -1e-3),
+            (&mt, &layt, &ht, &yt, 5e-3),
+        ];
+        for (m, lay, h, y0, du) in cases {
+            let mut y = y0.clone();
+            y[lay.u] += du;
+            let (mut full, mut sample) = (vec![0.0; lay.len], vec![0.0; lay.len]);
+            let (mut a, mut b) = (Scratch::new(m), Scratch::new(m));
+            rhs(m, lay, h, 0.0, &y, &mut full, &mut a).unwrap();
+            let mut copy = h.for_samples();
+            assert!(copy.chains.is_empty());
+            copy.ensure_chains(m);
+            rhs_for_output(m, lay, &copy, 0.0, &y, &mut sample, &mut b).unwrap();
+            let close = |x: f64, z: f64, what: &str| assert!((x - z).abs() <= 1e-9 * x.abs().max(1.0), "du {du}: {what}: {x} vs {z}");
+            close(a.iface_force[0], b.iface_force[0], "interface force");
+            for j in 0..lay.n_cars {
+                close(a.car_accel[j], b.car_accel[j], "acceleration");
+            }
+            for (l, leaf) in m.leaves.iter().enumerate() {
+                let (x, z) = (&a.leaves[l], &b.leaves[l]);
+                assert_eq!(x.branch, z.branch, "du {du}: regime of {}", leaf.name);
+                close(x.d, z.d, "deflection");
+                close(x.f, z.f, "force");
+                close(x.work, z.work, "work");
+                close(leaf.element.stored_energy(x), leaf.element.stored_energy(z), "stored energy");
+            }
+            if h.chains[root].is_none() {
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&full), bits(&sample), "du {du}");
             }
         }
     }
