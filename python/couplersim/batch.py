@@ -138,7 +138,7 @@ def simulate_many(
     ``full``: also return each run's full :class:`~couplersim.Result` (time series; memory
     grows with the number of runs and ``output_dt``). Without it only the summaries are
     kept, and the output samples inside the steps are not even evaluated (the heavy
-    collision at a 1 ms grid costs a third less). The runs are the same bit for bit either
+    collision at a 1 ms grid costs about 40 % less). The runs are the same bit for bit either
     way (steps, energies, final state, events). The peaks (forces, accelerations,
     deflections) are then taken over the committed states, the states at each located switch
     and at each turn of a buffer inside a step, not over the output samples too: a force

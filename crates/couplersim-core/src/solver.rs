@@ -672,8 +672,8 @@ fn describe(m: &Model, lay: &Layout, i: usize) -> String {
 /// Simulate the compiled model. `progress(t)` is called now and then with the simulated time;
 /// returning false cancels the run. On a machine of more than one core, the output samples
 /// inside the steps are evaluated on a thread of their own while the steps go on: the same
-/// result as [`simulate_with`] bit for bit (the heavy collision: about 1.3 to 1.5 times the time
-/// of a run without series, against 1.9 times with the samples on the stepping thread).
+/// result as [`simulate_with`] bit for bit (the heavy collision: about 1.1 to 1.5 times the time
+/// of a run without series, against 1.6 times with the samples on the stepping thread).
 pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
     let aside = o.output_dt.is_some() && crate::batch::default_threads() > 1;
     run(m, o, true, aside, progress)
@@ -681,8 +681,8 @@ pub fn simulate(m: &Model, o: &Options, progress: &mut dyn FnMut(f64) -> bool) -
 
 /// [`simulate`] on one thread, with `series = false` keeping only the summary, statistics and
 /// events (no time series, as [`SimResult::without_series`]): the output samples inside the
-/// steps are then not evaluated at all, which saves a third of the heavy collision's cost at
-/// a 1 ms grid. The run itself (steps, energies, final state, events) is the same bit for bit.
+/// steps are then not evaluated at all, which saves about 40 % of the heavy collision's cost
+/// at a 1 ms grid. The run itself (steps, energies, final state, events) is the same bit for bit.
 /// The peaks (forces, accelerations, deflections) are then those of the committed states and
 /// of the states at each located switch and free turn: a force that peaks at a switch or a
 /// turn (a buffer's reversal, a tube's trigger) comes out the same, one that peaks inside a

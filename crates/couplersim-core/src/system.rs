@@ -396,7 +396,7 @@ impl<'a> Eval<'a> {
             Node::Series { statics, rates, kinematic } => {
                 if let Some(k) = kinematic {
                     self.force(*k, d, rate)?
-                } else if let Some(f) = self.output_chain(n, statics, d, rate)? {
+                } else if let Some(f) = if self.output { self.output_chain(n, statics, d, rate)? } else { None } {
                     f
                 } else if let Some(f) = self.chain_force(n, statics, d)? {
                     f
@@ -599,7 +599,9 @@ impl<'a> Eval<'a> {
     }
 
     /// The common force of chain `ch` (node `n`) at total deflection `target`, as
-    /// [`Eval::chain_force`].
+    /// [`Eval::chain_force`]. (Inlined: it is the stages' usual way, called once per
+    /// interface.)
+    #[inline(always)]
     fn chain_solve(&mut self, n: usize, statics: &[usize], ch: &FrozenChain, target: f64) -> Result<Option<f64>> {
         let f = match ch.curved {
             None => (target - ch.p) / ch.c,
@@ -658,12 +660,9 @@ impl<'a> Eval<'a> {
     /// time series. A straight member's deflection, force and work follow from its line (the
     /// work exactly, the trapezoid along it), the rest of its state stays the committed one
     /// (the line is its committed regime); the curved member takes its own law at the
-    /// deflection left to it. The rate is shared in proportion to the compliances. None
-    /// outside a sample, or where the long way must be taken.
+    /// deflection left to it. The rate is shared in proportion to the compliances. None where
+    /// the long way must be taken.
     fn output_chain(&mut self, n: usize, statics: &[usize], target: f64, rate: f64) -> Result<Option<f64>> {
-        if !self.output {
-            return Ok(None);
-        }
         let Some(ch) = self.h.chains.get(n).copied().flatten() else { return Ok(None) };
         let Some(f) = self.chain_solve(n, statics, &ch, target)? else { return Ok(None) };
         // the curved member's deflection: what the lines leave of the target
