@@ -4,7 +4,7 @@ use crate::element::{branch, Category};
 use crate::error::{Result, SimError};
 use crate::model::Model;
 use crate::solver::{Method, Options};
-use crate::system::{rhs_for_output, History, Layout, Scratch};
+use crate::system::{rhs, History, Layout, Scratch};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::collections::VecDeque;
@@ -380,7 +380,7 @@ impl Sampler {
             for (i, x) in self.ytmp.iter_mut().enumerate() {
                 *x = crate::solver::hermite(i, (ts - t0) / h, h, y0, f0, y1, f1);
             }
-            rhs_for_output(m, lay, hist, ts, &self.ytmp, &mut self.ftmp, &mut self.stage)?;
+            rhs(m, lay, hist, ts, &self.ytmp, &mut self.ftmp, &mut self.stage)?;
             self.rhs_evals += 1;
             self.peaks.track(lay, &self.stage);
             push_row(&mut self.rows, m, lay, self.e0, ts, &self.ytmp, &self.stage);

@@ -160,8 +160,8 @@ impl History {
         h
     }
 
-    /// Build the [`FrozenChain`]s of a history that has none ([`History::for_samples`]; the
-    /// output samples use them too, [`crate::system::rhs_for_output`]).
+    /// Build the [`FrozenChain`]s of a history that has none ([`History::for_samples`]: the
+    /// output samples' evaluations use them too, see [`Eval::chain_states`]).
     pub fn ensure_chains(&mut self, m: &Model) {
         if self.chains.is_empty() {
             self.chains.extend((0..m.nodes.len()).map(|n| FrozenChain::of(m, &self.prep, self.frozen_slack, n)));
@@ -294,9 +294,6 @@ struct Eval<'a> {
     /// at the trial points of an inner solve (a parallel group's deflection, the rate of a
     /// rate member that is no single element), only where its solution is evaluated
     marking: bool,
-    /// an output sample: its states go into the time series and are never committed, so the
-    /// straight members of a chain get theirs the short way ([`Eval::output_chain`])
-    output: bool,
 }
 
 impl<'a> Eval<'a> {
@@ -396,7 +393,7 @@ impl<'a> Eval<'a> {
             Node::Series { statics, rates, kinematic } => {
                 if let Some(k) = kinematic {
                     self.force(*k, d, rate)?
-                } else if let Some(f) = if self.output { self.output_chain(n, statics, d, rate)? } else { None } {
+                } else if let Some(f) = if self.states && !self.frozen { self.chain_states(n, statics, d, rate)? } else { None } {
                     f
                 } else if let Some(f) = self.chain_force(n, statics, d)? {
                     f
@@ -654,39 +651,47 @@ impl<'a> Eval<'a> {
         Ok(Some(f))
     }
 
-    /// In an output sample, a series node that is a [`FrozenChain`] of its committed laws whose
-    /// straight members are all still on
-    /// their lines at the solved force: that force, with the members' states written for the
-    /// time series. A straight member's deflection, force and work follow from its line (the
-    /// work exactly, the trapezoid along it), the rest of its state stays the committed one
-    /// (the line is its committed regime); the curved member takes its own law at the
-    /// deflection left to it. The rate is shared in proportion to the compliances. None where
-    /// the long way must be taken.
-    fn output_chain(&mut self, n: usize, statics: &[usize], target: f64, rate: f64) -> Result<Option<f64>> {
+    /// Where trial states are wanted on the ordinary laws (the end of a step, a probe, an
+    /// output sample), a series node that is a [`FrozenChain`] of its committed laws whose
+    /// straight members are all still on their lines at the chain's force: that force, with
+    /// the members' states written without the long way's solve. A straight member that is no
+    /// rubber gets its state from its line: deflection, force, its plastic set, the work
+    /// exactly (the trapezoid along the line), the rest its committed state (the line is its
+    /// committed regime, as [`Element::trial_prepared`] would find); a rubber, on its curve or
+    /// on a line, takes its own law at its deflection (its state also holds its direction
+    /// and the anchor of its neutral line). The rate is shared in proportion to the
+    /// compliances. None where the long way must be taken.
+    fn chain_states(&mut self, n: usize, statics: &[usize], target: f64, rate: f64) -> Result<Option<f64>> {
         let Some(ch) = self.h.chains.get(n).copied().flatten() else { return Ok(None) };
         let Some(f) = self.chain_solve(n, statics, &ch, target)? else { return Ok(None) };
-        // the curved member's deflection: what the lines leave of the target
-        let curved = ch.curved.map(|l| (l, target - ch.p - ch.c * f, self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f).1));
-        let c_curved = curved.map_or(0.0, |(_, _, c)| c);
+        // the inverse law of the curved member at f: its deflection and compliance
+        let curved = ch.curved.map(|l| (l, self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f)));
+        let c_curved = curved.map_or(0.0, |(_, (_, c))| c);
         // (a flat stretch of the curve takes all of the rate)
         let share = |c: f64| if c_curved.is_infinite() { c.is_infinite() as u8 as f64 } else { c / (ch.c + c_curved) };
         for &k in statics {
-            let Node::Leaf(l) = self.m.nodes[k] else { return Ok(None) };
+            let Node::Leaf(l) = self.m.nodes[k] else { unreachable!("a chain's members are elements") };
             self.out.node_force[k] = f;
-            match curved {
-                Some((lc, d, c)) if lc == l => {
-                    let el = &self.m.leaves[l].element;
-                    el.trial_prepared(&self.h.leaves[l], &self.h.prep[l], d, rate * share(c), true, &mut self.out.leaves[l]);
-                }
-                _ => {
-                    let (p, stiffness, _, _) = self.h.prep[l].frozen_line().expect("a chain's straight member is on a line");
-                    let c = &self.h.leaves[l];
+            let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
+            match (k_c.frozen_line(), el) {
+                // a straight member that is no rubber: its line
+                (Some((p, stiffness, _, _)), el) if !matches!(el, Element::Rubber(_)) => {
                     let d = p + f / stiffness;
                     let work = c.work + 0.5 * (c.f + f) * (d - c.d);
-                    self.out.leaves[l] = LeafState { d, f, rate: rate * share(1.0 / stiffness), max_d: c.max_d.max(d), work, ..*c };
+                    self.out.leaves[l] = LeafState { d, f, rate: rate * share(1.0 / stiffness), p, max_d: c.max_d.max(d), work, dir: 0, ..*c };
+                }
+                // a rubber: its own law at its inverse law's deflection, as the long way puts it
+                _ => {
+                    let (d, compliance) = match curved {
+                        Some((lc, dc)) if lc == l => dc,
+                        _ => el.deflection_prepared(c, k_c, f),
+                    };
+                    el.trial_prepared(c, k_c, d, rate * share(compliance), self.with_work, &mut self.out.leaves[l]);
                 }
             }
         }
+        // where the next solve from this state starts (no jump: no bracket)
+        self.out.series[n] = SeriesMemo { target, slope: ch.c + c_curved, lo: f, hi: f };
         Ok(Some(f))
     }
 
@@ -975,7 +980,7 @@ fn eval_ifaces(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
         let (uf, vf) = iface.front.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
-        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false, marking: true, output: false };
+        let mut ev = Eval { m, h, s, ds: &mut *ds, dw: &mut *dw, out: &mut *out, t, iface: i, with_work: false, states: true, frozen: false, marking: true };
         out.iface_force[i] = ev.force(iface.root, ur - uf, vr - vf)?;
         out.iface_defl[i] = ur - uf;
     }
@@ -1030,30 +1035,6 @@ pub fn rhs_part(
     only: Option<&[usize]>,
     frozen: bool,
 ) -> Result<()> {
-    evaluate(m, lay, h, t, y, dy, out, with_work, only, frozen, false)
-}
-
-/// [`rhs`] for an output sample inside a step (its states are recorded, never committed): the
-/// same forces and the same states where the time series read them (deflection, force,
-/// regime, work), the straight members of chains the short way ([`Eval::output_chain`]).
-pub fn rhs_for_output(m: &Model, lay: &Layout, h: &History, t: f64, y: &[f64], dy: &mut [f64], out: &mut Scratch) -> Result<()> {
-    evaluate(m, lay, h, t, y, dy, out, true, None, false, true)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn evaluate(
-    m: &Model,
-    lay: &Layout,
-    h: &History,
-    t: f64,
-    y: &[f64],
-    dy: &mut [f64],
-    out: &mut Scratch,
-    with_work: bool,
-    only: Option<&[usize]>,
-    frozen: bool,
-    output: bool,
-) -> Result<()> {
     let n = lay.n_cars;
     for x in out.car_accel.iter_mut() {
         *x = 0.0;
@@ -1066,7 +1047,7 @@ fn evaluate(
     let (dw, rest) = tail.split_at_mut(lay.w_iface - lay.w_rate);
     let (dwi, dwf) = rest.split_at_mut(lay.w_fric - lay.w_iface);
     let s = &y[lay.s..lay.w_rate];
-    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen, marking: true, output };
+    let mut ev = Eval { m, h, s, ds, dw, out: &mut *out, t, iface: 0, with_work, states: with_work, frozen, marking: true };
     let mut eval_iface = |i: usize| -> Result<()> {
         let iface = &m.interfaces[i];
         let (ur, vr) = iface.rear.map(|c| (y[lay.u + c], y[lay.v + c])).unwrap_or((0.0, 0.0));
@@ -1424,42 +1405,46 @@ mod tests {
         }
     }
 
-    /// An output sample gives what a full evaluation gives where the time series read it
-    /// (the forces, the cars' accelerations, each element's deflection, force, regime, work
-    /// and stored energy), to rounding: the straight members of a chain the short way, on
-    /// the rubber's loading curve, its neutral line and in tension, within and beyond the
-    /// chain's range; with the tube flowing (no chain) the long way, bit for bit. A history
-    /// for the samples builds its chains itself.
+    /// An evaluation with trial states through a chain (the end of a step, a probe, an output
+    /// sample) gives the states of the long way's solve, to rounding: every field the commit
+    /// takes, the stored energy, the forces and the cars' accelerations. On the rubber's
+    /// loading curve, its neutral line and in tension, within and beyond the chain's range
+    /// (there the long way, bit for bit, as with the tube flowing: no chain). A history for
+    /// the samples has no chains: it builds them.
     #[test]
-    fn an_output_sample_gives_the_states_of_a_full_evaluation() {
+    fn a_chain_gives_the_trial_states_of_the_long_way() {
         let (m, lay, h, y0) = chain(0.02, 0.0);
         let (mf, layf, hf, yf) = chain(0.2, 0.0);
         let (mn, layn, hn, yn) = chain_along(&[(0.02, 2.0), (0.0199, -0.1)], 0.0);
         let (mt, layt, ht, yt) = chain_along(&[(-0.002, -0.1)], 0.0);
         let root = m.interfaces[0].root;
         assert!(hf.chains[root].is_none());
+        // (history, offset of the compression, whether the chain holds there)
         let cases = [
-            (&m, &lay, &h, &y0, 1e-3),
-            (&m, &lay, &h, &y0, 3e-2),
-            (&m, &lay, &h, &y0, -5e-3),
-            (&mf, &layf, &hf, &yf, 1e-3),
-            (&mf, &layf, &hf, &yf, -1e-3),
-            (&mn, &layn, &hn, &yn, -1e-3),
-            (&mn, &layn, &hn, &yn, 5e-5),
-            (&mn, &layn, &hn, &yn, -3e-3),
-            (&mt, &layt, &ht, &yt, -1e-3),
-            (&mt, &layt, &ht, &yt, 5e-3),
+            (&m, &lay, &h, &y0, 1e-3, true),
+            (&m, &lay, &h, &y0, 3e-2, true),
+            (&m, &lay, &h, &y0, -5e-3, true),
+            // beyond the tube's trigger
+            (&m, &lay, &h, &y0, 0.1, false),
+            (&mf, &layf, &hf, &yf, 1e-3, false),
+            (&mf, &layf, &hf, &yf, -1e-3, false),
+            (&mn, &layn, &hn, &yn, -1e-3, true),
+            (&mn, &layn, &hn, &yn, 5e-5, true),
+            (&mn, &layn, &hn, &yn, -3e-3, true),
+            (&mt, &layt, &ht, &yt, -1e-3, true),
+            (&mt, &layt, &ht, &yt, 5e-3, true),
         ];
-        for (m, lay, h, y0, du) in cases {
+        for (m, lay, h, y0, du, chained) in cases {
             let mut y = y0.clone();
             y[lay.u] += du;
-            let (mut full, mut sample) = (vec![0.0; lay.len], vec![0.0; lay.len]);
+            let long_way = h.for_samples();
+            let mut built = h.for_samples();
+            built.ensure_chains(m);
+            assert_eq!(built.chains[root].is_some(), h.chains[root].is_some());
+            let (mut dy_long, mut dy_chain) = (vec![0.0; lay.len], vec![0.0; lay.len]);
             let (mut a, mut b) = (Scratch::new(m), Scratch::new(m));
-            rhs(m, lay, h, 0.0, &y, &mut full, &mut a).unwrap();
-            let mut copy = h.for_samples();
-            assert!(copy.chains.is_empty());
-            copy.ensure_chains(m);
-            rhs_for_output(m, lay, &copy, 0.0, &y, &mut sample, &mut b).unwrap();
+            rhs(m, lay, &long_way, 0.0, &y, &mut dy_long, &mut a).unwrap();
+            rhs(m, lay, &built, 0.0, &y, &mut dy_chain, &mut b).unwrap();
             let close = |x: f64, z: f64, what: &str| assert!((x - z).abs() <= 1e-9 * x.abs().max(1.0), "du {du}: {what}: {x} vs {z}");
             close(a.iface_force[0], b.iface_force[0], "interface force");
             for j in 0..lay.n_cars {
@@ -1467,15 +1452,19 @@ mod tests {
             }
             for (l, leaf) in m.leaves.iter().enumerate() {
                 let (x, z) = (&a.leaves[l], &b.leaves[l]);
-                assert_eq!(x.branch, z.branch, "du {du}: regime of {}", leaf.name);
-                close(x.d, z.d, "deflection");
-                close(x.f, z.f, "force");
-                close(x.work, z.work, "work");
-                close(leaf.element.stored_energy(x), leaf.element.stored_energy(z), "stored energy");
+                let what = |field: &str| format!("{} of {}", field, leaf.name);
+                assert_eq!((x.branch, x.flags, x.dir), (z.branch, z.flags, z.dir), "du {du}: {}", what("regime"));
+                for (field, u, v) in [("d", x.d, z.d), ("f", x.f, z.f), ("rate", x.rate, z.rate), ("p", x.p, z.p), ("max_d", x.max_d, z.max_d), ("work", x.work, z.work), ("hs", x.hs, z.hs), ("a_d", x.a_d, z.a_d), ("a_f", x.a_f, z.a_f)] {
+                    if u.is_finite() || v.is_finite() {
+                        close(u, v, &what(field));
+                    }
+                }
+                close(leaf.element.stored_energy(x), leaf.element.stored_energy(z), &what("stored energy"));
             }
-            if h.chains[root].is_none() {
+            if !chained {
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&full), bits(&sample), "du {du}");
+                assert_eq!(bits(&dy_long), bits(&dy_chain), "du {du}");
+                assert_eq!((a.series[root].lo, a.series[root].hi), (b.series[root].lo, b.series[root].hi), "du {du}");
             }
         }
     }
