@@ -63,8 +63,9 @@ pub struct SeriesMemo {
 /// δ(F) = p + c·F + d_curved(F). The stages solve this at once on the frozen laws (on the
 /// curved member's segment), and the stages on the ordinary laws (RK4's, or any without event
 /// location) where the lines still hold, with one inverse per iteration instead of one per
-/// member ([`Eval::chain_force`]). Built at each commit from the members' frozen laws
-/// ([`History::take`]).
+/// member ([`Eval::chain_force`]); so do the evaluations with trial states, writing the
+/// straight members' states from their lines ([`Eval::chain_states`]). Built at each commit
+/// from the members' frozen laws ([`History::take`]).
 #[derive(Debug, Clone, Copy)]
 pub struct FrozenChain {
     /// the straight members' plastic sets and compliances, summed
@@ -590,7 +591,7 @@ impl<'a> Eval<'a> {
     /// laws, with the curved member's own law, where every straight member is still on its
     /// line there (else None: the long way, as where the node is no chain).
     fn chain_force(&mut self, n: usize, statics: &[usize], target: f64) -> Result<Option<f64>> {
-        // (none in a history for the samples)
+        // (with trial states: Eval::chain_states)
         let Some(ch) = self.h.chains.get(n).copied().flatten().filter(|_| !self.states) else { return Ok(None) };
         self.chain_solve(n, statics, &ch, target)
     }
