@@ -126,6 +126,25 @@ def test_example_energy_balance(example_result: cs.Result) -> None:
     assert e["couplers_J"] == pytest.approx(s["absorbed_couplers_j"])
 
 
+@pytest.mark.parametrize("solver", ["dopri5", "rk4"])
+def test_a_flat_stretch_of_a_rubber_curve_keeps_the_balance(solver: str) -> None:
+    # the unloading curve holds 30 kN from 20 to 40 mm: its inverse jumps there, and the
+    # rubber (in series with a spring) must take the deflection the spring leaves it
+    d = [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]
+    rubber = cs.RubberBuffer(d, [0.0, 100e3, 220e3, 380e3, 620e3, 1000e3], [0.0, 30e3, 30e3, 120e3, 200e3, 300e3], k_eq=2e8, k_solid=5e9, k_tension=5e8)
+    m = cs.TrainModel(
+        cars=[cs.Car("a", 40e3, velocity=2.0), cs.Car("b", 40e3)],
+        interfaces=[cs.Interface("a-b", "a", "b", cs.Series(rubber, cs.LinearSpring(5e7)))],
+    )
+    r = cs.simulate(m, solver=solver, dt=1e-5, t_end=1.0)
+    s = r.summary
+    assert abs(s["balance_error"]) < 1e-5 and s["max_abs_balance_error"] < 1e-5, s["balance_error"]
+    # it did unload along the flat stretch (at 30 kN), after loading to 95 mm
+    x, f = r.array("elem_defl")[:, 0], r.array("elem_force")[:, 0]
+    on_flat = (np.arange(len(x)) > np.argmax(x)) & (x > 0.021) & (x < 0.039)
+    assert x.max() > 0.09 and np.isclose(f[on_flat], 30e3).sum() > 50
+
+
 def test_rk4_and_dopri5_agree_on_the_example() -> None:
     m = cs.three_car_example()
     a = cs.simulate(m, t_end=0.5).summary

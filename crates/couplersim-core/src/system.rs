@@ -661,13 +661,22 @@ impl<'a> Eval<'a> {
     /// committed regime, as [`Element::trial_prepared`] would find); a rubber, on its curve or
     /// on a line, takes its own law at its deflection (its state also holds its direction
     /// and the anchor of its neutral line). The rate is shared in proportion to the
-    /// compliances. None where the long way must be taken.
+    /// compliances. None where the long way must be taken (also where the curved member's law
+    /// jumps at the force).
     fn chain_states(&mut self, n: usize, statics: &[usize], target: f64, rate: f64) -> Result<Option<f64>> {
         let Some(ch) = self.h.chains.get(n).copied().flatten() else { return Ok(None) };
         let Some(f) = self.chain_solve(n, statics, &ch, target)? else { return Ok(None) };
         // the inverse law of the curved member at f: its deflection and compliance
         let curved = ch.curved.map(|l| (l, self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f)));
         let c_curved = curved.map_or(0.0, |(_, (_, c))| c);
+        // where its law jumps (a flat stretch of a curve: the solve ends on a bracket around
+        // it), the deflections do not add up to the target: the long way gives the rest to
+        // the member that jumps (as Eval::distribute)
+        if let Some((_, (d, _))) = curved {
+            if (target - ch.p - ch.c * f - d).abs() > 1e-12 + 1e-12 * target.abs() {
+                return Ok(None);
+            }
+        }
         // (a flat stretch of the curve takes all of the rate)
         let share = |c: f64| if c_curved.is_infinite() { c.is_infinite() as u8 as f64 } else { c / (ch.c + c_curved) };
         for &k in statics {
@@ -1406,15 +1415,45 @@ mod tests {
         }
     }
 
+    /// A rubber whose unloading curve is flat from 20 to 40 mm (30 kN) in series with a spring
+    /// (5e7 N/m), committed on that curve at 70 mm (about 160 kN) after loading to 80 mm.
+    fn flat_unloading() -> (Model, Layout, History, Vec<f64>) {
+        let d = vec![0.0, 0.02, 0.04, 0.06, 0.08, 0.1];
+        let load = vec![0.0, 100e3, 220e3, 380e3, 620e3, 1000e3];
+        let unload = vec![0.0, 30e3, 30e3, 120e3, 200e3, 300e3];
+        let assembly = NodeSpec::Series(vec![
+            el("rubber", ElementKind::RubberBuffer { deflection: d, loading: load, unloading: unload, k_eq: 2e8, k_solid: 5e9, k_tension: 5e8 }),
+            el("spring", ElementKind::LinearSpring { k: 5e7 }),
+        ]);
+        let m = two_cars("flat", assembly);
+        let lay = Layout::of(&m);
+        let mut h = History::initial(&m, 0.0, 1e-9);
+        let mut y = vec![0.0; lay.len];
+        let (mut dy, mut out) = (vec![0.0; lay.len], Scratch::new(&m));
+        for (u, v) in [(0.08 + 620e3 / 5e7, 2.0), (0.07 + 160e3 / 5e7, -1.0)] {
+            y[lay.u] = u;
+            y[lay.v] = v;
+            for _ in 0..3 {
+                rhs(&m, &lay, &h, 0.0, &y, &mut dy, &mut out).unwrap();
+                h.take(&m, &out);
+            }
+        }
+        assert_eq!(h.leaves[0].branch, crate::element::branch::UNLOADING);
+        (m, lay, h, y)
+    }
+
     /// An evaluation with trial states through a chain (the end of a step, a probe, an output
     /// sample) gives the states of the long way's solve, to rounding: every field the commit
     /// takes, the stored energy, the forces and the cars' accelerations. On the rubber's
     /// loading curve, its neutral line and in tension, within and beyond the chain's range
-    /// (there the long way, bit for bit, as with the tube flowing: no chain). A history for
-    /// the samples has no chains: it builds them.
+    /// (there the long way, bit for bit, as with the tube flowing: no chain, or at the force
+    /// of a flat stretch of the rubber's curve, where its law jumps). A history for the
+    /// samples has no chains: it builds them.
     #[test]
     fn a_chain_gives_the_trial_states_of_the_long_way() {
         let (m, lay, h, y0) = chain(0.02, 0.0);
+        let (ms, lays, hs, ys) = flat_unloading();
+        let to = |target: f64| target - ys[lays.u];
         let (mf, layf, hf, yf) = chain(0.2, 0.0);
         let (mn, layn, hn, yn) = chain_along(&[(0.02, 2.0), (0.0199, -0.1)], 0.0);
         let (mt, layt, ht, yt) = chain_along(&[(-0.002, -0.1)], 0.0);
@@ -1434,8 +1473,13 @@ mod tests {
             (&mn, &layn, &hn, &yn, -3e-3, true),
             (&mt, &layt, &ht, &yt, -1e-3, true),
             (&mt, &layt, &ht, &yt, 5e-3, true),
+            // down the unloading curve, then at its flat stretch: the long way
+            (&ms, &lays, &hs, &ys, to(0.05 + 75e3 / 5e7), true),
+            (&ms, &lays, &hs, &ys, to(0.03 + 30e3 / 5e7), false),
+            (&ms, &lays, &hs, &ys, to(0.025 + 30e3 / 5e7), false),
         ];
         for (m, lay, h, y0, du, chained) in cases {
+            let root = m.interfaces[0].root;
             let mut y = y0.clone();
             y[lay.u] += du;
             let long_way = h.for_samples();

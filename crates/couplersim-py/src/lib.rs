@@ -263,8 +263,8 @@ fn simulate_many_stream(py: Python<'_>, jobs: &Bound<'_, PyAny>, count: usize, o
     // a few jobs wait for a worker: the next is ready when one is free
     let (to_workers, waiting) = mpsc::sync_channel::<(usize, String)>(2 * threads);
     let (done, finished) = mpsc::channel::<(usize, Result<Finished, SimError>)>();
-    let work = |i: usize, text: String| -> Result<Finished, SimError> {
-        let spec: ModelSpec = parse(&text, &format!("models[{i}]"))?;
+    let finish = |i: usize, text: &str| -> Result<Finished, SimError> {
+        let spec: ModelSpec = parse(text, &format!("models[{i}]"))?;
         // without `full`, the runs keep no time series (and evaluate no output samples)
         let r = couplersim_core::batch::run_one(&spec, &opts, full, &cancel)?;
         if full {
@@ -276,6 +276,10 @@ fn simulate_many_stream(py: Python<'_>, jobs: &Bound<'_, PyAny>, count: usize, o
             serde_json::to_string(&r.stats).map_err(js)?,
             serde_json::to_string(&r.events).map_err(js)?,
         ]))
+    };
+    // (a panic in any of it is an error of that run only)
+    let work = |i: usize, text: String| -> Result<Finished, SimError> {
+        catch_unwind(AssertUnwindSafe(|| finish(i, &text))).unwrap_or_else(|p| Err(SimError::Internal { reason: panic_message(p) }))
     };
     let deliver = |py: Python<'_>, (i, outcome): (usize, Result<Finished, SimError>)| -> PyResult<()> {
         let entry = match outcome {
