@@ -15,6 +15,12 @@ pub fn default_threads() -> usize {
     std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
 }
 
+/// The workers for `runs` runs on `threads` threads (0: one per core): at least one, at most
+/// one per run.
+pub fn workers(threads: usize, runs: usize) -> usize {
+    if threads == 0 { default_threads() } else { threads }.clamp(1, runs.max(1))
+}
+
 /// Compile and simulate every model with `threads` workers (0: one per core). `cancel` is read
 /// between runs and inside them; once set, the remaining runs end with `Cancelled`. Without
 /// `series` each run keeps only its summary, statistics and events ([`simulate_with`]):
@@ -27,8 +33,7 @@ pub fn simulate_many(specs: &[ModelSpec], options: &Options, threads: usize, can
     }
     drop(jobs);
     let (done, outcomes) = mpsc::channel();
-    let threads = if threads == 0 { default_threads() } else { threads }.clamp(1, n.max(1));
-    pool(waiting, done, threads, |_, spec| run_one(spec, options, series, cancel));
+    pool(waiting, done, workers(threads, n), |_, spec| run_one(spec, options, series, cancel));
     let mut slots: Vec<Option<Result<SimResult>>> = (0..n).map(|_| None).collect();
     for (i, outcome) in outcomes {
         slots[i] = Some(outcome);
@@ -49,13 +54,12 @@ pub fn run_one(spec: &ModelSpec, options: &Options, series: bool, cancel: &Atomi
     .unwrap_or_else(|p| Err(SimError::Internal { reason: panic_message(p) }))
 }
 
-/// `threads` workers (0: one per core) that do `work(index, job)` for the jobs that come from
+/// `threads` workers (at least one: [`workers`]) that do `work(index, job)` for the jobs that come from
 /// `jobs`, in the order they come, and send each outcome with its index to `done`. Returns when
 /// `jobs` is closed and every job taken is done. The jobs may still be coming while the first
 /// are done: a caller that prepares them one by one (the Python binding: each model's JSON)
 /// does so while the workers run.
 pub fn pool<J: Send, R: Send>(jobs: Receiver<(usize, J)>, done: Sender<(usize, R)>, threads: usize, work: impl Fn(usize, J) -> R + Sync) {
-    let threads = if threads == 0 { default_threads() } else { threads };
     let (jobs, work) = (&Mutex::new(jobs), &work);
     std::thread::scope(|s| {
         for _ in 0..threads {

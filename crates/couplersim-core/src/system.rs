@@ -683,9 +683,9 @@ impl<'a> Eval<'a> {
             let Node::Leaf(l) = self.m.nodes[k] else { unreachable!("a chain's members are elements") };
             self.out.node_force[k] = f;
             let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
-            match (k_c.frozen_line(), el) {
+            match k_c.frozen_line() {
                 // a straight member that is no rubber: its line
-                (Some((p, stiffness, _, _)), el) if !matches!(el, Element::Rubber(_)) => {
+                Some((p, stiffness, _, _)) if !matches!(el, Element::Rubber(_)) => {
                     let d = p + f / stiffness;
                     let work = c.work + 0.5 * (c.f + f) * (d - c.d);
                     self.out.leaves[l] = LeafState { d, f, rate: rate * share(1.0 / stiffness), p, max_d: c.max_d.max(d), work, dir: 0, ..*c };

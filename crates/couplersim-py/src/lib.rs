@@ -258,7 +258,7 @@ enum Finished {
 #[pyo3(signature = (jobs, count, options_json, threads=0, full=false, on_result=None))]
 fn simulate_many_stream(py: Python<'_>, jobs: &Bound<'_, PyAny>, count: usize, options_json: &str, threads: usize, full: bool, on_result: Option<PyObject>) -> PyResult<()> {
     let opts: Options = parse(options_json, "solver").map_err(to_pyerr)?;
-    let threads = if threads == 0 { couplersim_core::batch::default_threads() } else { threads }.clamp(1, count.max(1));
+    let threads = couplersim_core::batch::workers(threads, count);
     let cancel = AtomicBool::new(false);
     // a few jobs wait for a worker: the next is ready when one is free
     let (to_workers, waiting) = mpsc::sync_channel::<(usize, String)>(2 * threads);
