@@ -661,19 +661,21 @@ impl<'a> Eval<'a> {
     /// committed regime, as [`Element::trial_prepared`] would find); a rubber, on its curve or
     /// on a line, takes its own law at its deflection (its state also holds its direction
     /// and the anchor of its neutral line). The rate is shared in proportion to the
-    /// compliances. None where the long way must be taken (also where the curved member's law
-    /// jumps at the force).
+    /// compliances. None where the long way must be taken (also where a rubber's law jumps at
+    /// the force).
     fn chain_states(&mut self, n: usize, statics: &[usize], target: f64, rate: f64) -> Result<Option<f64>> {
         let Some(ch) = self.h.chains.get(n).copied().flatten() else { return Ok(None) };
         let Some(f) = self.chain_solve(n, statics, &ch, target)? else { return Ok(None) };
         // the inverse law of the curved member at f: its deflection and compliance
         let curved = ch.curved.map(|l| (l, self.m.leaves[l].element.deflection_prepared(&self.h.leaves[l], &self.h.prep[l], f)));
         let c_curved = curved.map_or(0.0, |(_, (_, c))| c);
-        // where its law jumps (a flat stretch of a curve: the solve ends on a bracket around
-        // it), the deflections do not add up to the target: the long way gives the rest to
-        // the member that jumps (as Eval::distribute)
+        // where a rubber's law jumps at f (a flat stretch of a curve: the solve ends on a
+        // bracket around it), its inverse law's deflection is off its line, or for the curved
+        // member the deflections do not add up to the target: the long way gives the rest to
+        // the member that jumps (as Eval::distribute; it writes every member's state again)
+        let off = |d: f64, on_its_line: f64| (on_its_line - d).abs() > 1e-12 + 1e-12 * target.abs();
         if let Some((_, (d, _))) = curved {
-            if (target - ch.p - ch.c * f - d).abs() > 1e-12 + 1e-12 * target.abs() {
+            if off(d, target - ch.p - ch.c * f) {
                 return Ok(None);
             }
         }
@@ -683,7 +685,8 @@ impl<'a> Eval<'a> {
             let Node::Leaf(l) = self.m.nodes[k] else { unreachable!("a chain's members are elements") };
             self.out.node_force[k] = f;
             let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
-            match k_c.frozen_line() {
+            let line = k_c.frozen_line();
+            match line {
                 // a straight member that is no rubber: its line
                 Some((p, stiffness, _, _)) if !matches!(el, Element::Rubber(_)) => {
                     let d = p + f / stiffness;
@@ -696,6 +699,9 @@ impl<'a> Eval<'a> {
                         Some((lc, dc)) if lc == l => dc,
                         _ => el.deflection_prepared(c, k_c, f),
                     };
+                    if line.is_some_and(|(p, stiffness, _, _)| off(d, p + f / stiffness)) {
+                        return Ok(None);
+                    }
                     el.trial_prepared(c, k_c, d, rate * share(compliance), self.with_work, &mut self.out.leaves[l]);
                 }
             }

@@ -284,3 +284,30 @@ fn a_chain_chattering_about_zero_force_stays_accurate() {
         assert!(s.max_abs_balance_error < 1e-6);
     }
 }
+
+/// A rubber whose unloading curve is flat at zero force, in series with a tube that has
+/// flowed: on its neutral line's lower end the rubber's own inverse law jumps to the other end
+/// of the flat stretch, which is not on the line. The chain's states must not be taken from
+/// there (the deflections would not add up and energy would appear from nothing): with that
+/// wrong, dopri5 ended with balance errors of −2.2e-2 (rtol 1e-3) and −3.2e-2 (1e-6).
+#[test]
+fn a_flat_stretch_at_zero_force_behind_a_flowed_tube_keeps_the_balance() {
+    let flat = el(
+        "rubber",
+        ElementKind::RubberBuffer {
+            deflection: vec![0.0, 0.08, 0.14],
+            loading: vec![0.0, 2.6e6, 2.66e6],
+            unloading: vec![0.0, 0.0, 6.8e5],
+            k_eq: 1.7e8,
+            k_solid: 1e9,
+            k_tension: 1e6,
+        },
+    );
+    let tube = el("tube", ElementKind::DeformationTube { k: 5e7, trigger_force: 6e5, plateau_stroke: vec![0.0, 0.2], plateau_force: vec![4e5, 4e5] });
+    let spec = into_wall(10_000.0, 2.0, NodeSpec::Series(vec![flat, tube]));
+    for rtol in [1e-3, 1e-6] {
+        let s = run(&spec, &dopri(rtol, 1.0)).unwrap().summary().clone();
+        assert!(s.max_abs_balance_error < 1e-5, "rtol {rtol}: balance error {:e}", s.max_abs_balance_error);
+        assert!(s.elements[1].max_deflection_m > 0.03, "the tube flowed: {}", s.elements[1].max_deflection_m);
+    }
+}
