@@ -77,7 +77,8 @@ pub struct CarSummary {
     pub final_displacement_m: f64,
 }
 
-/// End figures, SI units (J, m, N). `balance_error` is relative to the initial energy.
+/// End figures, SI units (J, m, N). `balance_error` is relative to the initial energy (to 1 J
+/// where that is less).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub initial_energy_j: f64,
@@ -275,7 +276,8 @@ fn energies(m: &Model, lay: &Layout, e0: f64, y: &[f64], sc: &Scratch) -> [f64; 
             Category::CarBody => cb += w,
         }
     }
-    let err = (e0 - ke - fr - cp - cb) / e0.max(f64::MIN_POSITIVE);
+    // (relative to at least a joule: a model with no initial energy still gives a finite figure)
+    let err = (e0 - ke - fr - cp - cb) / e0.max(1.0);
     [ke, fr, cp, cb, wi, err]
 }
 

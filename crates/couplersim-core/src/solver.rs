@@ -640,6 +640,24 @@ fn commit(
 
 /// Did an evaluation at the committed state find other element forces than committed (a chain
 /// that re-equilibrates once a member has changed its law)?
+/// A chain that is not at rest with all its members undeflected (a preloaded rubber buffer in
+/// series: its preload pushes the others) settles at t = 0, before the cars have moved: the
+/// members' works from the undeflected state then add up to what the chain released (less
+/// than zero), not to the interface's work (zero). As at a jump (see [`commit`]), the member
+/// that released the most on its way there dissipates it.
+fn book_initial_settle(m: &Model, end: &mut Scratch) {
+    for iface in &m.interfaces {
+        // (an element with a work rate has done none yet)
+        let works = || iface.leaves.iter().filter(|&&l| m.leaves[l].work_index.is_none());
+        let released: f64 = -works().map(|&l| end.leaves[l].work).sum::<f64>();
+        if let Some(&taker) = works().min_by(|&&a, &&b| end.leaves[a].work.total_cmp(&end.leaves[b].work)) {
+            if released > 0.0 {
+                end.leaves[taker].work += released;
+            }
+        }
+    }
+}
+
 fn forces_moved(hist: &History, end: &Scratch) -> bool {
     hist.leaves.iter().zip(&end.leaves).any(|(a, b)| (a.f - b.f).abs() > 1e-6 * a.f.abs().max(1e3))
 }
@@ -781,6 +799,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
     // the state at t = 0 defines the initial regimes
     rhs(m, &lay, &hist, 0.0, &y, &mut f0, &mut st.end)?;
     st.rhs_evals += 1;
+    book_initial_settle(m, &mut st.end);
     hist.take(m, &st.end);
     rec.record(m, &lay, 0.0, &y, &st.end);
 
