@@ -16,7 +16,10 @@
 //! ([`crate::element::Element::frozen_velocity`]); a hydraulic buffer at rest stays at rest in
 //! them, see [`crate::element::Element::rests`]): when only
 //! elements with a frozen law switched, the state there is the step's continuous extension;
-//! otherwise, and always with RK4, the step is taken again up to the switch.
+//! otherwise, and always with RK4, the step is taken again up to the switch. A step in which
+//! a stage took an element out of its frozen law's range, or a car out of its friction regime,
+//! while its end shows no switch of it, is taken again on the ordinary laws. A car that stays
+//! stuck ends every step standing (its brake takes any speed the step left it).
 use crate::element::{flag, Element, LeafState};
 use crate::error::{Result, SimError};
 use crate::model::Model;
@@ -203,6 +206,7 @@ impl Stepper {
             self.stage.left.fill(false);
             self.stage.any_left = false;
         }
+        self.stage.cars_left = false;
         match o.method {
             Method::Rk4 => {
                 let half = 0.5 * h;
@@ -640,6 +644,22 @@ fn commit(
 
 /// Did an evaluation at the committed state find other element forces than committed (a chain
 /// that re-equilibrates once a member has changed its law)?
+/// A car that stays stuck stands still: a speed that the step left it (from stages in which
+/// it slipped, such as under a frozen law continued past its switch) is taken by its brake, as
+/// when a sliding car sticks (see [`commit`]). Whether any car was stopped.
+fn stop_stuck_cars(m: &Model, lay: &Layout, hist: &History, end: &Scratch, y_new: &mut [f64]) -> bool {
+    let mut stopped = false;
+    for (j, car) in m.cars.iter().enumerate() {
+        let v = y_new[lay.v + j];
+        if hist.modes[j] == Mode::Stuck && end.modes[j] == Mode::Stuck && v != 0.0 {
+            y_new[lay.w_fric + j] += 0.5 * car.mass * v * v;
+            y_new[lay.v + j] = 0.0;
+            stopped = true;
+        }
+    }
+    stopped
+}
+
 /// A chain that is not at rest with all its members undeflected (a preloaded rubber buffer in
 /// series: its preload pushes the others) settles at t = 0, before the cars have moved: the
 /// members' works from the undeflected state then add up to what the chain released (less
@@ -840,8 +860,13 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         let mut switch = if locate { Watch::changed(m, &hist, &st.end, o.kinks()) } else { None };
         // a stage that took an element out of its committed regime while the step's end shows
         // no switch of it (it came back, or the switch lies beyond the step): its frozen law
-        // was not its law there, so the step is taken again with the ordinary laws
-        if st.stage.any_left && (0..m.leaves.len()).any(|l| st.stage.left[l] && !switch.as_ref().is_some_and(|w| w.leaves.contains(&l))) {
+        // was not its law there, so the step is taken again with the ordinary laws. Likewise
+        // a car that slipped or stuck in a stage and not at the step's end.
+        let left_and_back = |w: Option<&Watch>| {
+            (st.stage.any_left && (0..m.leaves.len()).any(|l| st.stage.left[l] && !w.is_some_and(|w| w.leaves.contains(&l))))
+                || (st.stage.cars_left && w.is_none_or(|w| w.cars.is_empty()))
+        };
+        if left_and_back(switch.as_ref()) {
             st.freeze = false;
             stats.unfrozen_steps += 1;
             err = st.step(m, &lay, &hist, o, e_scale, t, &y, &f0, hs)?;
@@ -921,8 +946,11 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new)?;
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
-        let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, Some(0.0)));
-        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut fresh, &mut events) || located;
+        // (a car stopped here moves the forces of the interfaces that push it: all are
+        // evaluated again)
+        let stopped = stop_stuck_cars(m, &lay, &hist, &st.end, &mut st.y_new);
+        let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, Some(0.0))).filter(|_| !stopped);
+        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut fresh, &mut events) || located || stopped;
         t = t_new;
         y.copy_from_slice(&st.y_new);
         if recompute {
@@ -989,6 +1017,29 @@ mod tests {
         interfaces.push(iface("A4".into(), "B0".into(), NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k: 5e9 }), rubber("rubber_a"), rubber("rubber_b")])));
         let friction = [("brake".to_string(), FrictionSpec { speed: vec![0.0, 100.0], mu: vec![0.15, 0.15], static_mu: None })].into();
         Model::compile(&ModelSpec { name: "5+5".into(), gravity: 9.81, cars, friction, interfaces }).unwrap()
+    }
+
+    /// A car that stays stuck over a step ends it standing: a speed the step left it goes to
+    /// its brake (½mv²); a car that slides keeps its speed.
+    #[test]
+    fn a_car_that_stays_stuck_ends_the_step_standing() {
+        let m = five_into_five();
+        let lay = Layout::of(&m);
+        let hist = History::initial(&m, f64::INFINITY, 1e-9);
+        let mut end = Scratch::new(&m);
+        end.modes.clone_from(&hist.modes);
+        let j = m.cars.iter().position(|c| c.friction.is_some()).unwrap();
+        assert_eq!(hist.modes[j], Mode::Stuck);
+        let mut y = vec![0.0; lay.len];
+        y[lay.v + j] = 0.01;
+        assert!(stop_stuck_cars(&m, &lay, &hist, &end, &mut y));
+        assert_eq!(y[lay.v + j], 0.0);
+        assert_eq!(y[lay.w_fric + j], 0.5 * m.cars[j].mass * 0.01 * 0.01);
+        // breaking away in this step: it slides on
+        y[lay.v + j] = 0.01;
+        end.modes[j] = Mode::Slip(1);
+        assert!(!stop_stuck_cars(&m, &lay, &hist, &end, &mut y));
+        assert_eq!(y[lay.v + j], 0.01);
     }
 
     /// The samples evaluated on a thread of their own while the steps go on give the run of

@@ -253,6 +253,9 @@ pub struct Scratch {
     /// (see [`crate::element::Element::frozen_holds`]); `any_left`: for one leaf at least
     pub left: Vec<bool>,
     pub any_left: bool,
+    /// a car's friction regime changed in an evaluation on the frozen laws (its law kinks
+    /// there: the stages continue the committed regimes, see [`car_motion`])
+    pub cars_left: bool,
 }
 
 impl Scratch {
@@ -270,6 +273,7 @@ impl Scratch {
             jump: vec![None; m.interfaces.len()],
             left: vec![false; m.leaves.len()],
             any_left: false,
+            cars_left: false,
         }
     }
 }
@@ -1094,6 +1098,7 @@ pub fn rhs_part(
     for j in 0..n {
         let v = y[lay.v + j];
         let (mode, ff, a) = car_motion(m, h, j, out.car_accel[j], v);
+        out.cars_left |= frozen && mode != h.modes[j];
         out.modes[j] = mode;
         out.friction_force[j] = ff;
         out.car_accel[j] = a;

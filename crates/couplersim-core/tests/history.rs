@@ -359,3 +359,30 @@ fn a_model_without_initial_energy_has_a_finite_balance_error() {
     assert_eq!(s.initial_energy_j, 0.0);
     assert!(s.max_abs_balance_error < 1e-6, "{:e}", s.max_abs_balance_error);
 }
+
+/// A braked car at rest, pushed through a spring and a tube that triggers just below the car's
+/// static friction limit: the car must never move. The stages continue the tube's elastic line
+/// past its trigger, so in some of them the push exceeds the limit and the car slips; the
+/// state at the trigger came out of the step's interpolant with the car stuck at 5.2e-5 m/s,
+/// and it crept on for ever (balance error 2.7e-5 at 1 s, growing). Such a step is now taken
+/// again on the ordinary laws, as when a frozen law leaves its range.
+#[test]
+fn a_stuck_car_stands_still() {
+    let limit = 0.2 * 40_000.0 * 9.81;
+    let mut friction = std::collections::BTreeMap::new();
+    friction.insert("brake".to_string(), FrictionSpec { speed: vec![0.0, 100.0], mu: vec![0.2, 0.2], static_mu: None });
+    let spec = ModelSpec {
+        name: "stuck".into(),
+        gravity: 9.81,
+        cars: vec![car("c0", 30_000.0, 2.0), CarSpec { name: "c1".into(), train: "A".into(), mass: 40_000.0, velocity: 0.0, braked: true, friction: Some("brake".into()) }],
+        friction,
+        interfaces: vec![iface("i", "c0", "c1", NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: 2e7 }), tube("tube", 0.99 * limit, 0.4 * limit, 2.0)]))],
+    };
+    for o in [dopri(1e-3, 1.0), dopri(1e-6, 1.0), rk4(1e-4, 1.0)] {
+        let r = run(&spec, &Options { output_dt: None, ..o.clone() }).unwrap();
+        let still = (0..r.time.len()).all(|k| r.car_u[2 * k + 1] == 0.0 && r.car_v[2 * k + 1] == 0.0);
+        assert!(still, "{:?} rtol {}: the braked car moved", o.method, o.rtol);
+        assert!(r.summary().max_abs_balance_error < 1e-6, "{:e}", r.summary().max_abs_balance_error);
+        assert!(r.events.iter().any(|e| e.kind == "tube_triggered"));
+    }
+}
