@@ -607,6 +607,14 @@ def test_library_item_errors(tmp_path: Path) -> None:
     e = load_error(d)
     assert e.file.endswith("T.toml") and "give mass_t or mass_kg" in str(e)
 
+    # static friction below the sliding friction at rest (a stopping car would chatter)
+    d = copy_data(tmp_path / "i")
+    item = d / "library" / "wheel_rail.toml"
+    edit(item, "static_mu = 0.16", "static_mu = 0.05")
+    e = load_error(d)
+    assert e.file == str(item.resolve()) and e.key == "static_mu" and e.value == 0.05 and e.line == 4
+    assert "at least the sliding friction at rest" in str(e)
+
 
 def test_core_model_error_becomes_scenario_error(tmp_path: Path) -> None:
     # a hydraulic buffer alone (no elastic element in series): only the core knows

@@ -45,7 +45,7 @@ pub struct CarSpec {
 }
 
 /// Wheel–rail friction coefficient over sliding speed (m/s). `static_mu` (default: the value at
-/// zero speed) is the limit a car at rest must exceed before it slides.
+/// zero speed, and not below it) is the limit a car at rest must exceed before it slides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
@@ -210,6 +210,14 @@ impl Model {
             }
             let static_mu = f.static_mu.unwrap_or(f.mu[0]);
             finite_nonneg(format!("{path}.static_mu"), static_mu)?;
+            // below the sliding friction at rest, a car that stops would slide on at once and
+            // stop again, step after step
+            if static_mu < f.mu[0] {
+                return Err(SimError::invalid(
+                    format!("{path}.static_mu"),
+                    format!("must be at least the sliding friction at rest (mu at 0 m/s, {}), got {static_mu}", f.mu[0]),
+                ));
+            }
             fric_index.insert(name.clone(), friction.len());
             friction.push(Friction { name: name.clone(), mu, static_mu });
         }

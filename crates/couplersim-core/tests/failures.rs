@@ -82,6 +82,15 @@ fn bad_models_name_the_offending_item() {
     let e = Model::compile(&s).unwrap_err().to_string();
     assert!(e.contains("cars[0].friction") && e.contains("did you mean 'brake'"), "{e}");
 
+    // static friction below the sliding friction at rest: a stopping car would chatter
+    let mut s = spring_case();
+    s.cars[0].braked = true;
+    s.cars[0].friction = Some("brake".into());
+    s.friction = friction_const(0.15);
+    s.friction.get_mut("brake").unwrap().static_mu = Some(0.05);
+    let e = Model::compile(&s).unwrap_err().to_string();
+    assert!(e.contains("friction.brake.static_mu") && e.contains("at least the sliding friction at rest") && e.contains("0.05"), "{e}");
+
     // a hydraulic buffer alone cannot carry the load: it needs an elastic member in series
     let hyd = ElementKind::HydraulicBuffer {
         stroke: vec![0.0, 0.1],

@@ -428,7 +428,11 @@ def build_friction(src: Source, path: KeyPath, table: dict[str, Any], *, item: b
     if item:
         _check_provenance(src, path + ("provenance",), vals.get("provenance"))
     params = build_curves(src, path, "friction", vals, table)
-    return Friction(speed=params["speed"], mu=params["mu"], static_mu=vals.get("static_mu"))
+    static_mu = vals.get("static_mu")
+    if static_mu is not None and params["mu"] and static_mu < params["mu"][0]:
+        # below the sliding friction at rest, a car that stops would slide on and stop again
+        raise src.error(path + ("static_mu",), static_mu, f"at least the sliding friction at rest (mu at 0 m/s, {params['mu'][0]:g})")
+    return Friction(speed=params["speed"], mu=params["mu"], static_mu=static_mu)
 
 
 # --------------------------------------------------------------------------- the library
