@@ -682,6 +682,7 @@ def test_warnings_for_implausible_values(tmp_path: Path) -> None:
     assert "solver.duration_s = 61: implausible duration" in w
     d = copy_data(tmp_path)
     edit(d / "library" / "curves" / "wheel_rail.csv", "0,0.15", "0,0.6")
+    edit(d / "library" / "wheel_rail.toml", "static_mu = 0.16", "static_mu = 0.6")
     edit(d / "library" / "T.toml", "mass_t = 40.0", "mass_t = 4.0")
     sc = load(d / "scenarios" / "train_to_train.toml", reference=False)
     w = "\n".join(sc.warnings)
