@@ -128,7 +128,7 @@ CSV_TABLES: dict[str, tuple[str, tuple[ColumnSpec, ...], dict[str, str]]] = {
 FRICTION_FIELDS: list[Field] = [
     Field("speed", "speed", "numbers", sign="nonneg", doc="sliding-speed grid, from 0"),
     Field("mu", None, "numbers", sign="nonneg", doc="friction coefficient"),
-    Field("static_mu", None, "number", sign="nonneg", doc="static limit (default: mu at 0)"),
+    Field("static_mu", None, "number", sign="nonneg", doc="static limit (default: mu at 0; not below it)"),
 ]
 
 CAR_FIELDS: list[Field] = [
