@@ -642,8 +642,6 @@ fn commit(
     recompute
 }
 
-/// Did an evaluation at the committed state find other element forces than committed (a chain
-/// that re-equilibrates once a member has changed its law)?
 /// A car that stays stuck stands still: a speed that the step left it (from stages in which
 /// it slipped, such as under a frozen law continued past its switch) is taken by its brake, as
 /// when a sliding car sticks (see [`commit`]). Whether any car was stopped.
@@ -678,6 +676,8 @@ fn book_initial_settle(m: &Model, end: &mut Scratch) {
     }
 }
 
+/// Did an evaluation at the committed state find other element forces than committed (a chain
+/// that re-equilibrates once a member has changed its law)?
 fn forces_moved(hist: &History, end: &Scratch) -> bool {
     hist.leaves.iter().zip(&end.leaves).any(|(a, b)| (a.f - b.f).abs() > 1e-6 * a.f.abs().max(1e3))
 }
