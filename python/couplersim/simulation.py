@@ -90,10 +90,11 @@ def simulate(
     ``solver``: ``"dopri5"`` (adaptive Dormand–Prince 5(4) with ``rtol``/``atol``, steps up to
     ``h_max``) or ``"rk4"`` (classical Runge–Kutta, fixed step ``dt``). ``output_dt``: sampling
     interval of the results (None: every accepted step). ``locate_events``: shorten steps to
-    land on regime switches (to ``event_tol`` s); ``locate_kinks``: also on the kinks of tabulated
-    curves, the knots where the slope changes by more than ``kink_min_change`` (relative to the
-    steeper side; 0: every knot; None: √rtol up to 0.05 for dopri5, 0.05 for rk4), for more
-    accurate element energies at the cost of more steps. ``max_steps``: budget of step attempts.
+    land on regime switches (to ``event_tol`` s, at least 1e-4 of the step); ``locate_kinks``:
+    also on the kinks of tabulated curves, the knots where the slope changes by more than
+    ``kink_min_change`` (relative to the steeper side; 0: every knot; None: √rtol up to 0.05
+    for dopri5, 0.05 for rk4), for more accurate element energies at the cost of more steps.
+    ``max_steps``: budget of step attempts.
     ``progress(t_s)`` is called now and then with the simulated time; returning False cancels
     the run (:class:`~couplersim.Cancelled`).
 

@@ -69,7 +69,7 @@ pub struct Options {
     /// makes a knot a kink to land on (0: every knot where the slope changes). None: chosen
     /// from the accuracy asked for ([`Options::kinks`]).
     pub kink_min_change: Option<f64>,
-    /// width to which a switch is located, s
+    /// width to which a switch is located, s (at least 1e-4 of the step it lies in)
     pub event_tol: f64,
 }
 
