@@ -312,27 +312,29 @@ fn a_flat_stretch_at_zero_force_behind_a_flowed_tube_keeps_the_balance() {
     }
 }
 
+/// A rubber buffer with a preload: its curves start at 20 kN (loading) and 15 kN (unloading).
+fn preloaded_rubber() -> NodeSpec {
+    el(
+        "preloaded",
+        ElementKind::RubberBuffer {
+            deflection: vec![0.0, 0.05, 0.1],
+            loading: vec![20e3, 100e3, 400e3],
+            unloading: vec![15e3, 50e3, 200e3],
+            k_eq: 2e7,
+            k_solid: 5e9,
+            k_tension: 1e6,
+        },
+    )
+}
+
 /// A preloaded rubber buffer (its curves start above zero force) in series: at rest, its
 /// preload pushes the other members, so the chain settles at t = 0 before the cars move. The
 /// energy it releases there is dissipated by the rubber, and the balance closes from the
 /// first instant (it was off by 2.0e-3 with a spring, 9e-3 with a second rubber).
 #[test]
 fn a_preloaded_rubber_in_series_keeps_the_balance_from_the_start() {
-    let preloaded = || {
-        el(
-            "preloaded",
-            ElementKind::RubberBuffer {
-                deflection: vec![0.0, 0.05, 0.1],
-                loading: vec![20e3, 100e3, 400e3],
-                unloading: vec![15e3, 50e3, 200e3],
-                k_eq: 2e7,
-                k_solid: 5e9,
-                k_tension: 1e6,
-            },
-        )
-    };
     for other in [el("spring", ElementKind::LinearSpring { k: 1e7 }), rubber("rubber")] {
-        let spec = into_wall(10_000.0, 1.0, NodeSpec::Series(vec![preloaded(), other]));
+        let spec = into_wall(10_000.0, 1.0, NodeSpec::Series(vec![preloaded_rubber(), other]));
         for o in [dopri(1e-6, 0.3), rk4(1e-5, 0.3)] {
             let r = run(&spec, &Options { output_dt: Some(1e-3), ..o }).unwrap();
             let s = r.summary();
@@ -350,11 +352,7 @@ fn a_preloaded_rubber_in_series_keeps_the_balance_from_the_start() {
 /// relative to at least a joule (it was −1.9e285 for the preloaded rubber here).
 #[test]
 fn a_model_without_initial_energy_has_a_finite_balance_error() {
-    let preloaded = el(
-        "preloaded",
-        ElementKind::RubberBuffer { deflection: vec![0.0, 0.05, 0.1], loading: vec![20e3, 100e3, 400e3], unloading: vec![15e3, 50e3, 200e3], k_eq: 2e7, k_solid: 5e9, k_tension: 1e6 },
-    );
-    let spec = into_wall(10_000.0, 0.0, NodeSpec::Series(vec![preloaded, el("spring", ElementKind::LinearSpring { k: 1e7 })]));
+    let spec = into_wall(10_000.0, 0.0, NodeSpec::Series(vec![preloaded_rubber(), el("spring", ElementKind::LinearSpring { k: 1e7 })]));
     let s = run(&spec, &dopri(1e-6, 0.1)).unwrap().summary().clone();
     assert_eq!(s.initial_energy_j, 0.0);
     assert!(s.max_abs_balance_error < 1e-6, "{:e}", s.max_abs_balance_error);
