@@ -40,10 +40,13 @@ pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f6
         f_hi = f;
     }
     let mut step = scale.max(1e-300);
+    // the last step did not halve the residual: where the slope is far steeper than the
+    // secant (a compliance near a plateau's end), Newton would creep; bisect or expand instead
+    let mut slow = false;
     for _ in 0..200 {
-        // Newton proposal
-        let mut xn = if df > 0.0 && df.is_finite() { x - f / df } else { f64::NAN };
         let bracketed = lo.is_finite() && hi.is_finite();
+        // Newton proposal
+        let mut xn = if df > 0.0 && df.is_finite() && !slow { x - f / df } else { f64::NAN };
         if !(xn.is_finite() && xn > lo && xn < hi) {
             // Newton left the bracket (a jump or a kink): bisect, or expand until bracketed
             xn = if bracketed {
@@ -62,8 +65,10 @@ pub fn solve_increasing(mut r: impl FnMut(f64) -> (f64, f64), x0: f64, scale: f6
             xn = cap;
             cap = f64::INFINITY;
         }
+        let before = f.abs();
         x = xn;
         (f, df) = r(x);
+        slow = f.abs() > 0.5 * before;
         if f.abs() <= tol_r {
             return Root { x, lo: x, hi: x, slope: df, converged: true };
         }
@@ -92,6 +97,27 @@ mod tests {
         let r = solve_increasing(|x| (x * x * x + x - 10.0, 3.0 * x * x + 1.0), 0.0, 1.0, 1e-13, 1e-15, None);
         assert!(r.converged);
         assert!((r.x.powi(3) + r.x - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_slope_far_too_steep_does_not_make_newton_creep() {
+        // the slope reported is 1e6 times the true one (a compliance near a plateau's end):
+        // Newton's steps would shrink the residual by a millionth each, never bracketing the
+        // root in 200 rounds; the solve goes over to expanding steps instead
+        let mut calls = 0;
+        let r = solve_increasing(
+            |x| {
+                calls += 1;
+                (x - 10.0, 1e6)
+            },
+            0.0,
+            1.0,
+            1e-12,
+            1e-12,
+            None,
+        );
+        assert!(r.converged && (r.x - 10.0).abs() < 1e-11, "{r:?}");
+        assert!(calls < 100, "{calls} evaluations");
     }
 
     #[test]

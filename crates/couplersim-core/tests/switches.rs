@@ -190,3 +190,24 @@ fn turns_against_the_solid_block_and_in_tension_do_not_end_a_step() {
     assert!(rel(r.car_v[out], v_out) < 1e-6, "speed leaving compression {} vs {v_out}", r.car_v[out]);
     assert!(r.summary().max_abs_balance_error < 1e-7, "balance {}", r.summary().max_abs_balance_error);
 }
+
+/// A series with a parallel group, solved where the group's law is nearly flat or kinks: the
+/// spring, tube and open gap above at the instant the tube stops flowing, at every tolerance,
+/// and a rubber in series with a parallel rubber and gap, at the kink at zero deflection,
+/// with RK4. The group's compliance there (from a finite difference of its forward law) is
+/// far above the secant's, and Newton crept without ever bracketing the force: "did not
+/// converge" at rtol 1e-11 (t = 0.1527 s), and at t = 0.796 s (dt 2e-4) and 0.147 s (2e-5).
+#[test]
+fn a_series_with_a_parallel_group_converges_where_the_group_is_nearly_flat() {
+    let group = NodeSpec::Parallel(vec![tube("tube", 9e5, 8e5, 0.4), el("gap", ElementKind::Gap { gap: 1.0, k: 1e7 })]);
+    let spec = into_wall(40_000.0, 3.0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: 5e7 }), group]));
+    for rtol in [1e-9, 1e-10, 1e-11, 1e-12] {
+        let s = run(&spec, &Options { event_tol: 1e-10, ..dopri(rtol, 0.3) }).unwrap().summary().clone();
+        assert!(s.max_abs_balance_error < 1e-7, "rtol {rtol}: {:e}", s.max_abs_balance_error);
+    }
+    let spec = into_wall(40_000.0, 3.0, NodeSpec::Series(vec![rubber("rubber"), NodeSpec::Parallel(vec![rubber("rubber2"), el("gap", ElementKind::Gap { gap: 0.02, k: 1e8 })])]));
+    for dt in [2e-4, 2e-5] {
+        let s = run(&spec, &rk4(dt, 1.0)).unwrap().summary().clone();
+        assert!(s.max_abs_balance_error < 1e-7, "dt {dt}: {:e}", s.max_abs_balance_error);
+    }
+}
