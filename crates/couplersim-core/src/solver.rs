@@ -265,10 +265,16 @@ impl Stepper {
         for i in 0..n {
             let e = h * (self.err[i] + (B5[6] - B4[6]) * f_end[i]);
             self.err[i] = e;
+            // the works are quadratures: each step's error is held against the work done in
+            // the step and the step's share of the initial energy, so that their errors over
+            // the run stay of the order of rtol·E0 (held against the works done so far, a stiff
+            // massless chain's work could drift by rtol·E0 in every step). The share is at
+            // least a thousandth: a step across a jump of a work rate, whose error shrinks
+            // only with the step, is then accepted once short enough.
             let scale = if i < lay.w_rate {
                 o.atol + o.rtol * y[i].abs().max(self.y_new[i].abs())
             } else {
-                o.rtol * (e_scale + y[i].abs().max(self.y_new[i].abs()))
+                o.rtol * (e_scale * (h / o.t_end).max(1e-3) + (self.y_new[i] - y[i]).abs())
             };
             let r = e / scale;
             sum += r * r;

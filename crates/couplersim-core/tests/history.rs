@@ -384,3 +384,55 @@ fn a_stuck_car_stands_still() {
         assert!(r.events.iter().any(|e| e.kind == "tube_triggered"));
     }
 }
+
+/// A hydraulic buffer in series with a stiff spring (a stiff massless chain: its stroke rate
+/// swings from step to step at rtol 1e-3). Its work is a quadrature that the error control
+/// holds against the work done in each step: at rtol 1e-3 the buffer's work ended at
+/// 174.6 kJ against 208.3 kJ and the balance 16 % off when it was held only against the work
+/// done so far.
+#[test]
+fn a_hydraulic_buffer_behind_a_stiff_spring_keeps_its_work_at_loose_tolerance() {
+    let hyd = el(
+        "hyd",
+        ElementKind::HydraulicBuffer {
+            stroke: vec![0.0, 0.128, 0.226, 0.281],
+            velocity: vec![0.0, 0.789, 0.906],
+            force: vec![vec![97.8e3, 97.8e3, 321.1e3, 321.1e3], vec![387.9e3, 325.6e3, 455.4e3, 525.6e3], vec![414.2e3, 372.5e3, 457.6e3, 560.1e3]],
+            return_damping: 1e6,
+            extrapolation: couplersim_core::element::Extrapolation::Linear,
+        },
+    );
+    let spec = into_wall(40_000.0, 3.23, NodeSpec::Series(vec![hyd, el("spring", ElementKind::LinearSpring { k: 1e8 })]));
+    let fine = run(&spec, &rk4(1e-5, 1.0)).unwrap().summary().elements[0].work_j;
+    for locate_events in [true, false] {
+        let s = run(&spec, &Options { locate_events, ..dopri(1e-3, 1.0) }).unwrap().summary().clone();
+        assert!(s.max_abs_balance_error < 2e-3, "locate_events {locate_events}: balance error {:e}", s.max_abs_balance_error);
+        assert!(rel(s.elements[0].work_j, fine) < 1e-3, "locate_events {locate_events}: work {} against {fine}", s.elements[0].work_j);
+    }
+}
+
+/// A soft rubber leaving its stiff solid block behind a gap: the commit at its switch,
+/// taken from the step's interpolant, kept an interface work 3.1 J off the elements' works
+/// (balance error 1.5e-4, against 3e-7 with a spring instead of the gap) while the works'
+/// error was held only against the works done so far.
+#[test]
+fn a_rubber_leaving_its_solid_block_behind_a_gap_keeps_the_balance() {
+    let r = || {
+        el(
+            "rubber",
+            ElementKind::RubberBuffer { deflection: vec![0.0, 0.04, 0.05], loading: vec![0.0, 40.0, 50.0], unloading: vec![0.0, 20.0, 30.0], k_eq: 5e4, k_solid: 5e8, k_tension: 1e6 },
+        )
+    };
+    let two = |first: NodeSpec| ModelSpec {
+        name: "gap".into(),
+        gravity: 9.81,
+        cars: vec![car("a", 10_000.0, 2.0), car("b", 40_000.0, 0.0)],
+        friction: Default::default(),
+        interfaces: vec![iface("i", "a", "b", NodeSpec::Series(vec![first, r()]))],
+    };
+    let o = Options { atol: 1e-9, ..dopri(1e-6, 0.1) };
+    for first in [el("gap", ElementKind::Gap { gap: 0.0, k: 1e8 }), el("spring", ElementKind::LinearSpring { k: 1e8 })] {
+        let s = run(&two(first), &o).unwrap().summary().clone();
+        assert!(s.max_abs_balance_error < 2e-6, "{}: balance error {:e}", s.elements[0].name, s.max_abs_balance_error);
+    }
+}
