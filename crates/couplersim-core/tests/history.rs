@@ -388,7 +388,7 @@ fn a_stuck_car_stands_still() {
 /// A hydraulic buffer in series with a stiff spring (a stiff massless chain: its stroke rate
 /// swings from step to step at rtol 1e-3). Its work is a quadrature that the error control
 /// holds against the work done in each step: at rtol 1e-3 the buffer's work ended at
-/// 174.6 kJ against 208.3 kJ and the balance 16 % off when it was held only against the work
+/// 174.2 kJ against 208.5 kJ and the balance 16 % off when it was held only against the work
 /// done so far.
 #[test]
 fn a_hydraulic_buffer_behind_a_stiff_spring_keeps_its_work_at_loose_tolerance() {
