@@ -261,9 +261,11 @@ def _build(doc: dict[str, Any], src: Source, extra: list[Any], reference: bool) 
     for iface in model.interfaces:
         for leaf in _leaves(iface.assembly):
             origin = lib.origins.get(id(leaf))
-            if origin is not None and origin[0] is leaf and origin[1] != src.file:
-                components[f"{iface.name}/{leaf.name}"] = str(origin[1])
-            where = str(origin[1]) if origin is not None and origin[0] is leaf else f"{src.file}: {iface.name}/{leaf.name}"
+            item = str(origin[1]) if origin is not None and origin[0] is leaf and origin[1] != src.file else None
+            if item is not None:
+                components[f"{iface.name}/{leaf.name}"] = item
+            # (a library item once, an element written in the scenario where it stands)
+            where = item or f"{src.file}: {iface.name}/{leaf.name}"
             if isinstance(leaf, DeformationTube) and where not in falling:
                 drop = next(((a, b, x) for a, b, x in zip(leaf.plateau_force, leaf.plateau_force[1:], leaf.plateau_stroke[1:]) if b < a), None)
                 if drop is not None:
