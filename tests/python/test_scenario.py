@@ -689,12 +689,6 @@ def test_warnings_for_implausible_values(tmp_path: Path) -> None:
     assert "implausible friction coefficient 0.6 in curve 'wheel_rail'" in w
     assert "T.toml, line 2: mass_t = 4.0: implausible mass of car B2: 4 t" in w
     assert fixture("train_to_train").warnings == []
-    # a tube whose plateau falls (docs/known-issues.md): one warning per library item
-    d = copy_data(tmp_path / "falling")
-    item = d / "library" / "end_tube.toml"
-    edit(item, "plateau_force_kN = [1400.0, 1450.0, 1500.0]", "plateau_force_kN = [1400.0, 1450.0, 1300.0]")
-    w = [x for x in load(d / "scenarios" / "train_to_train.toml", reference=False).warnings if "falls" in x]
-    assert len(w) == 1 and str(item.resolve()) in w[0] and "1450 to 1300 kN at 400 mm" in w[0] and "known-issues" in w[0], w
 
 
 # --------------------------------------------------------------------------- library

@@ -926,6 +926,54 @@ impl Element {
         }
     }
 
+    /// A tube or a car body whose law, loaded on from committed state `c`, falls somewhere
+    /// ahead (a falling piece of the plateau, a stretch of the collapse curve past a peak):
+    /// the force at which it flows on from `c` (`k_c` from [`Element::prepare`]) and the
+    /// deflections of its law's knots, ascending (those up to its deflection at that force do
+    /// not matter). Beyond that force its inverse law has no single branch, so a series solves
+    /// for its deflection instead (see `system::Eval::softening_force`). None where the law
+    /// does not fall ahead (also a tube whose plateau falls faster than its elastic line: the
+    /// tube alone snaps there, at a jump of its inverse law).
+    pub fn falls_ahead<'e>(&'e self, c: &LeafState, k_c: &Prepared) -> Option<(f64, &'e [f64])> {
+        match self {
+            Element::Tube { plateau, flow: Some(flow), .. } if c.flags & flag::LIMIT == 0 => {
+                let from = if c.flags & flag::TRIGGERED != 0 { c.p } else { 0.0 };
+                (plateau.falls_until() > from).then_some((k_c.y, flow.xs()))
+            }
+            Element::Body { curve, .. } => (curve.falls_until() > c.max_d.max(0.0)).then_some((k_c.y, curve.xs())),
+            _ => None,
+        }
+    }
+
+    /// Can [`Element::falls_ahead`] find a falling law in some state?
+    pub fn can_fall(&self) -> bool {
+        match self {
+            Element::Tube { plateau, flow: Some(_), .. } => plateau.falls_until() > f64::NEG_INFINITY,
+            Element::Body { curve, .. } => curve.falls_until() > f64::NEG_INFINITY,
+            _ => false,
+        }
+    }
+
+    /// dF/dδ of the law at trial state `s` of a tube or a car body (from
+    /// [`Element::trial_prepared`]): along the flow or the collapse curve where it flows,
+    /// else its elastic line.
+    pub fn law_slope(&self, s: &LeafState) -> f64 {
+        match self {
+            Element::Tube { k, flow, .. } => match flow {
+                Some(flow) if s.branch == branch::PLASTIC => flow.slope(s.d),
+                _ => *k,
+            },
+            Element::Body { curve, k_el } => {
+                if s.d >= s.max_d {
+                    curve.slope(s.d)
+                } else {
+                    *k_el
+                }
+            }
+            _ => unreachable!("only a tube's or a car body's law falls"),
+        }
+    }
+
     /// Elastic energy stored in the state (what unloading to zero force would give back), J.
     pub fn stored_energy(&self, s: &LeafState) -> f64 {
         match self {

@@ -151,6 +151,9 @@ pub struct Model {
     pub nodes: Vec<Node>,
     /// whether node i contains no rate element
     pub node_static: Vec<bool>,
+    /// whether node i is a series with a static member whose law can fall somewhere
+    /// ([`Element::can_fall`]: its solve may have to follow that member's deflection)
+    pub node_softens: Vec<bool>,
     /// number of rate-element deflection states (series chains)
     pub n_rate_states: usize,
     /// number of rate-element work quadratures
@@ -259,6 +262,7 @@ impl Model {
             leaves: Vec::new(),
             nodes: Vec::new(),
             node_static: Vec::new(),
+            node_softens: Vec::new(),
             n_rate_states: 0,
             n_rate_work: 0,
             spec: spec.clone(),
@@ -370,8 +374,13 @@ impl Model {
                 Node::Parallel(ids)
             }
         };
+        let softens = match &node {
+            Node::Series { statics, .. } => statics.iter().any(|&k| matches!(self.nodes[k], Node::Leaf(l) if self.leaves[l].element.can_fall())),
+            _ => false,
+        };
         self.nodes.push(node);
         self.node_static.push(spec_is_static(spec));
+        self.node_softens.push(softens);
         Ok(self.nodes.len() - 1)
     }
 

@@ -416,7 +416,10 @@ impl<'a> Eval<'a> {
                     };
                     let (f, bracket, dc_at_f) = match self.plateau_force(statics, d - offset, dc)? {
                         Some(f) => (f, (f, f), true),
-                        None => self.series_force(n, statics, d - offset, dc)?,
+                        None => match if self.m.node_softens[n] { self.softening_force(n, statics, d - offset, dc)? } else { None } {
+                            Some(f) => (f, (f, f), true),
+                            None => self.series_force(n, statics, d - offset, dc)?,
+                        },
                     };
                     let mut rate_static = rate;
                     for &(child, j) in rates.iter() {
@@ -577,6 +580,131 @@ impl<'a> Eval<'a> {
         }
         dc[i] = (target - others, f64::INFINITY);
         Ok(Some(f))
+    }
+
+    /// A series one of whose members flows on a falling stretch of its law
+    /// ([`Element::falls_ahead`]: a tube's falling plateau, a car body past its collapse peak)
+    /// once the chain's force reaches the member's yield: its inverse law has no single branch
+    /// there, so the chain is solved for that member's deflection, the others taking its force.
+    /// The first solution beyond its yield is the chain's (where the chain snaps, past a
+    /// local maximum of its deflection, the member that falls takes the jump: the commit gives
+    /// it what the chain released). Fills `dc` at the force and returns it; None (nothing
+    /// done) where no member falls ahead, or the target is reached at or below its yield (the
+    /// ordinary solve then holds: every inverse law is single there). In a stage, a member
+    /// that has a frozen law continues it instead (it is marked where it leaves its range).
+    fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<f64>> {
+        let (m, h) = (self.m, self.h);
+        // the member that flows first: the lowest yield, should two fall ahead
+        let mut falling: Option<(usize, usize, f64, &[f64])> = None;
+        for (i, &k) in statics.iter().enumerate() {
+            let Node::Leaf(l) = m.nodes[k] else { continue };
+            if self.frozen && Element::can_freeze(&h.prep[l]) {
+                continue;
+            }
+            if let Some((y, knots)) = m.leaves[l].element.falls_ahead(&h.leaves[l], &h.prep[l]) {
+                if falling.is_none_or(|(_, _, y0, _)| y < y0) {
+                    falling = Some((i, l, y, knots));
+                }
+            }
+        }
+        let Some((i, l, yield_force, knots)) = falling else { return Ok(None) };
+        let mut at_yield = 0.0;
+        for (j, &k) in statics.iter().enumerate() {
+            dc[j] = self.deflection_fast(k, yield_force)?;
+            at_yield += dc[j].0;
+        }
+        let tol_r = 1e-13 + 1e-12 * target.abs();
+        if target <= at_yield + tol_r {
+            return Ok(None);
+        }
+        // the first knot of the member's law beyond its yield at which the chain's deflection
+        // reaches the target; a knot below the one before it is a snap
+        let (mut lo, mut r_lo) = (dc[i].0, at_yield - target);
+        let mut snaps = false;
+        let mut hi = None;
+        let x_yield = lo;
+        for &x in knots.iter().filter(|&&x| x > x_yield) {
+            let r = self.softening_residual(statics, i, l, x, target)?.0;
+            if r >= 0.0 {
+                hi = Some(x);
+                break;
+            }
+            snaps |= r < r_lo;
+            (lo, r_lo) = (x, r);
+        }
+        let hi = match hi {
+            Some(hi) => hi,
+            None => {
+                // beyond the last knot the law no longer falls: the chain's deflection grows
+                // at least as fast as the member's
+                let mut step = -r_lo;
+                let mut x = lo + step;
+                while self.softening_residual(statics, i, l, x, target)?.0 < 0.0 {
+                    step *= 2.0;
+                    x = lo + step;
+                    if !x.is_finite() {
+                        return Err(self.fail());
+                    }
+                }
+                x
+            }
+        };
+        let mut err = None;
+        let root = solve_increasing(
+            |x| match self.softening_residual(statics, i, l, x, target) {
+                Ok((r, slope, _)) => (r, slope),
+                Err(e) => {
+                    err = Some(e);
+                    (0.0, 0.0)
+                }
+            },
+            lo,
+            hi - lo,
+            tol_r,
+            1e-15 + 1e-13 * hi.abs(),
+            Some((lo, hi)),
+        );
+        if let Some(e) = err {
+            return Err(e);
+        }
+        if !root.converged {
+            return Err(self.fail());
+        }
+        let (_, _, f) = self.softening_residual(statics, i, l, root.x, target)?;
+        let mut csum = 0.0;
+        for (j, &k) in statics.iter().enumerate() {
+            if j != i {
+                dc[j] = self.deflection_fast(k, f)?;
+                csum += dc[j].1;
+            }
+        }
+        let mut s = h.leaves[l];
+        m.leaves[l].element.trial_prepared(&h.leaves[l], &h.prep[l], root.x, 0.0, false, &mut s);
+        let slope = m.leaves[l].element.law_slope(&s);
+        dc[i] = (root.x, 1.0 / slope);
+        self.out.series[n] = SeriesMemo { target, slope: csum + 1.0 / slope, lo: f, hi: f };
+        if snaps {
+            self.out.jump[self.iface] = Some(l);
+        }
+        Ok(Some(f))
+    }
+
+    /// For [`Eval::softening_force`]: where member `i` (leaf `l`) of a series is at deflection
+    /// `x`, the chain's deflection less `target`, its slope in x, and the member's force.
+    fn softening_residual(&mut self, statics: &[usize], i: usize, l: usize, x: f64, target: f64) -> Result<(f64, f64, f64)> {
+        let (el, c) = (&self.m.leaves[l].element, &self.h.leaves[l]);
+        let mut s = *c;
+        el.trial_prepared(c, &self.h.prep[l], x, 0.0, false, &mut s);
+        let (f, df) = (s.f, el.law_slope(&s));
+        let (mut d, mut cc) = (x, 0.0);
+        for (j, &k) in statics.iter().enumerate() {
+            if j != i {
+                let (dk, ck) = self.deflection_fast(k, f)?;
+                d += dk;
+                cc += ck;
+            }
+        }
+        Ok((d - target, 1.0 + cc * df, f))
     }
 
     /// Where the series solve of node `n` for total deflection `target` starts, and its

@@ -49,6 +49,8 @@ pub struct Table {
     max_bend: f64,
     /// every segment rises ([`Table::is_increasing`])
     increasing: bool,
+    /// where the last falling segment ends ([`Table::falls_until`])
+    falls_until: f64,
 }
 
 /// Relative change between two slopes: |b − a| / max(|a|, |b|) (0 when equal).
@@ -111,7 +113,13 @@ impl Table {
         let (inv_dx, inv_dy) = (inv_mean_step(&x), inv_mean_step(&y));
         let max_bend = bend.iter().fold(0.0, |a: f64, &b| a.max(b));
         let increasing = k.iter().all(|&k| k > 0.0);
-        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend, max_bend, increasing })
+        // (the last segment extrapolates: falling, it falls for ever)
+        let falls_until = match k.iter().rposition(|&k| k < 0.0) {
+            Some(i) if i + 2 == x.len() => f64::INFINITY,
+            Some(i) => x[i + 1],
+            None => f64::NEG_INFINITY,
+        };
+        Ok(Table { x, y, cum, k, inv_dx, inv_dy, bend, max_bend, increasing, falls_until })
     }
 
     pub fn xs(&self) -> &[f64] {
@@ -234,6 +242,13 @@ impl Table {
     pub fn is_nondecreasing(&self) -> bool {
         self.y.windows(2).all(|w| w[1] >= w[0])
     }
+    /// The end of the last segment whose slope is negative (infinite where that is the last,
+    /// extrapolated segment; −infinity where none falls): the curve does not fall beyond it.
+    #[inline]
+    pub fn falls_until(&self) -> f64 {
+        self.falls_until
+    }
+
     /// Does every segment rise (a positive slope)?
     #[inline]
     pub fn is_increasing(&self) -> bool {
@@ -648,6 +663,15 @@ mod tests {
         // … from 0.75 (y = 8.5) the softening curve first climbs back to 9 at 2 + 1/4
         assert!((y.first_reach(0.75, 9.0).unwrap() - 2.25).abs() < 1e-12);
         assert!((y.first_reach(2.5, 20.0).unwrap() - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_curve_falls_until_the_end_of_its_last_falling_segment() {
+        let t = |y: Vec<f64>| Table::new(vec![0.0, 1.0, 2.0, 3.0], y, "y").unwrap().falls_until();
+        assert_eq!(t(vec![10.0, 8.0, 8.0, 12.0]), 1.0);
+        assert_eq!(t(vec![10.0, 12.0, 8.0, 12.0]), 2.0);
+        assert_eq!(t(vec![10.0, 12.0, 12.0, 11.0]), f64::INFINITY);
+        assert_eq!(t(vec![10.0, 10.0, 11.0, 12.0]), f64::NEG_INFINITY);
     }
 
     #[test]

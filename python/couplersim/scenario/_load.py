@@ -11,7 +11,7 @@ from typing import Any
 
 from .. import units
 from ..errors import ModelError
-from ..model import WALL, Car, DeformationTube, Friction, Gap, Interface, Node, Series, TrainModel
+from ..model import WALL, Car, Friction, Gap, Interface, Node, Series, TrainModel
 from ._errors import MISSING, KeyPath, ScenarioError
 from ._fields import Field, Source, parse_toml, parse_toml_text, read_table
 from ._library import Library, _leaves, build_friction, check_unique_names
@@ -257,23 +257,11 @@ def _build(doc: dict[str, Any], src: Source, extra: list[Any], reference: bool) 
     options = _solver_options(src, top["solver"], warnings)
     b.validate(model)
     components = {}
-    falling: set[str] = set()
     for iface in model.interfaces:
         for leaf in _leaves(iface.assembly):
             origin = lib.origins.get(id(leaf))
-            item = str(origin[1]) if origin is not None and origin[0] is leaf and origin[1] != src.file else None
-            if item is not None:
-                components[f"{iface.name}/{leaf.name}"] = item
-            # (a library item once, an element written in the scenario where it stands)
-            where = item or f"{src.file}: {iface.name}/{leaf.name}"
-            if isinstance(leaf, DeformationTube) and where not in falling:
-                drop = next(((a, b, x) for a, b, x in zip(leaf.plateau_force, leaf.plateau_force[1:], leaf.plateau_stroke[1:]) if b < a), None)
-                if drop is not None:
-                    falling.add(where)
-                    warnings.append(
-                        f"{where}: the plateau of tube '{leaf.name}' falls ({drop[0] / 1e3:g} to {drop[1] / 1e3:g} kN at {drop[2] * 1e3:g} mm): "
-                        "a falling plateau in series is not yet solved exactly, the results can depend on the steps (docs/known-issues.md)"
-                    )
+            if origin is not None and origin[0] is leaf and origin[1] != src.file:
+                components[f"{iface.name}/{leaf.name}"] = str(origin[1])
     return Scenario(
         model=model,
         options=options,

@@ -1,0 +1,140 @@
+//! Members whose law falls in a massless series: a tube on a falling piece of its plateau, a
+//! car body past the peak of its collapse curve. The chain is solved for the falling member's
+//! deflection (its inverse law has no single branch there); the results must not depend on the
+//! steps, must be the limit of a small joint mass between the members, and a chain that snaps
+//! must book what it releases.
+mod common;
+use common::*;
+use couplersim_core::*;
+
+/// A tube whose plateau falls from 270 to 170 kN over its 0.3 m stroke, triggering at the
+/// plateau's start (no trigger drop: a joint mass would keep ringing from one, undamped).
+fn falling_tube() -> NodeSpec {
+    el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 2.7e5, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![2.7e5, 1.7e5] })
+}
+
+/// A car body that collapses at 2 MN after 10 mm and falls to 1.2 MN over the next 40 mm.
+fn peaked_body() -> NodeSpec {
+    el("body", ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05, 0.4], force: vec![0.0, 2e6, 1.2e6, 1.2e6] })
+}
+
+fn spring(k: f64) -> NodeSpec {
+    el("spring", ElementKind::LinearSpring { k })
+}
+
+/// Car `m` into the wall through `front` then `back`, with a joint of mass `mj` between them
+/// instead of the massless series.
+fn with_joint(m: f64, v0: f64, mj: f64, front: NodeSpec, back: NodeSpec) -> ModelSpec {
+    ModelSpec {
+        name: "joint".into(),
+        gravity: 9.81,
+        cars: vec![car("m", m, v0), car("joint", mj, v0)],
+        friction: Default::default(),
+        interfaces: vec![iface("front", "m", "joint", front), iface("back", "joint", WALL, back)],
+    }
+}
+
+/// Final kinetic energy and the falling member's work (the first element of the series, the
+/// second of the joint model), J.
+fn figures(r: &SimResult, member: usize) -> (f64, f64) {
+    let s = r.summary();
+    (s.final_kinetic_j, s.elements[member].work_j)
+}
+
+/// The massless series against RK4 at a small step and against the joint-mass model at a
+/// small joint mass; every sample of the series carries one force in both members.
+fn check_against_limits(falling: fn() -> NodeSpec, m: f64, v0: f64, limit: JointLimit, joint_tol: f64) {
+    let massless = into_wall(m, v0, NodeSpec::Series(vec![falling(), spring(1e8)]));
+    let e0 = 0.5 * m * v0 * v0;
+    let reference = run(&massless, &rk4(1e-5, 1.0)).unwrap();
+    let (ke_ref, w_ref) = figures(&reference, 0);
+    for rtol in [1e-3, 1e-6] {
+        let r = run(&massless, &dopri(rtol, 1.0)).unwrap();
+        let (ke, w) = figures(&r, 0);
+        assert!((ke - ke_ref).abs() < 1e-5 * e0 && (w - w_ref).abs() < 1e-5 * e0, "rtol {rtol}: KE {ke} vs {ke_ref}, work {w} vs {w_ref} J");
+        assert!(r.summary().max_abs_balance_error < 1e-6, "rtol {rtol}: balance {:e}", r.summary().max_abs_balance_error);
+        // one force through the chain: the falling member's own law agrees with the spring's
+        let n = r.elem_names.len();
+        for i in 0..r.n_samples() {
+            let (a, b) = (r.elem_force[i * n], r.elem_force[i * n + 1]);
+            assert!((a - b).abs() <= 1e-6 * a.abs().max(1e3), "rtol {rtol}, t = {}: {a} N vs {b} N", r.time[i]);
+        }
+    }
+    assert!(w_ref > 0.5 * e0, "the member flowed: {w_ref} J of {e0} J");
+    let joint = |mj: f64| figures(&run(&with_joint(m, v0, mj, spring(1e8), falling()), &dopri(1e-9, 1.0)).unwrap(), 1);
+    let (ke_j, w_j) = match limit {
+        JointLimit::At(mj) => joint(mj),
+        JointLimit::Linear(mj) => {
+            // the error falls linearly with the joint mass: extrapolated from mj and mj/4
+            let ((ke_a, w_a), (ke_b, w_b)) = (joint(mj), joint(mj / 4.0));
+            (ke_b - (ke_a - ke_b) / 3.0, w_b - (w_a - w_b) / 3.0)
+        }
+    };
+    assert!((ke_j - ke_ref).abs() < joint_tol * e0 && (w_j - w_ref).abs() < joint_tol * e0, "joint {limit:?}: KE {ke_j} vs {ke_ref}, work {w_j} vs {w_ref} J");
+}
+
+/// The joint-mass model's figures compared: at one small mass, or extrapolated to zero mass
+/// from mj and mj/4 where the error is linear in it.
+#[derive(Debug, Clone, Copy)]
+enum JointLimit {
+    At(f64),
+    Linear(f64),
+}
+
+/// Before the chain was solved for the tube's deflection, the series held the tube's
+/// committed yield through each step: rtol 1e-3 ended 278 J of kinetic energy short of RK4
+/// (23627.6 J against 23905.2 J), the tube's work 336 J high.
+#[test]
+fn a_tube_on_a_falling_plateau_in_series_is_the_small_joint_mass_limit() {
+    check_against_limits(falling_tube, 80_000.0, 1.5, JointLimit::At(0.625), 2e-5);
+}
+
+/// A car body past its collapse peak, in series: rtol 1e-3 ended with 9598.5 J of kinetic
+/// energy against 9129.0 J (RK4) before the fix. The joint model converges to the massless
+/// series linearly in the joint mass (the kinetic energy 16.6, 4.3, 1.0 J off at 10, 2.5,
+/// 0.625 kg); extrapolated, it agrees to 0.01 J.
+#[test]
+fn a_car_body_past_its_collapse_peak_in_series_is_the_small_joint_mass_limit() {
+    check_against_limits(peaked_body, 80_000.0, 3.0, JointLimit::Linear(2.5), 1e-6);
+}
+
+/// A plateau that drops steeply after the trigger, steeper than the spring behind it: the
+/// chain snaps (its deflection has a local maximum), and the energy it releases is the
+/// tube's. Before, nobody booked it: balance 1.8e-2 at rtol 1e-3, 1.3e-8 at 1e-6 but a
+/// kinetic energy 860 J off RK4's. (The snap comes with the trigger, whose booking also
+/// covers it.)
+#[test]
+fn a_chain_that_snaps_on_a_falling_plateau_books_what_it_releases() {
+    snaps(vec![0.0, 0.02, 0.1, 0.15], vec![1e6, 0.6e6, 0.9e6, 0.9e6], 1e7);
+}
+
+/// The same after a flat stretch, far from the trigger: only the chain's snap books it
+/// (without, balance 5.1e-3 at rtol 1e-3; before the chain was solved for the tube's
+/// deflection, the kinetic energy was 20 J and the tube's work 167 J off RK4's).
+#[test]
+fn a_chain_that_snaps_mid_plateau_books_what_it_releases() {
+    snaps(vec![0.0, 0.03, 0.035, 0.15, 0.2], vec![8e5, 8e5, 4e5, 9e5, 9e5], 4e7);
+}
+
+/// 80 t at 2.2 m/s into 40 t standing, through a tube (triggering at its plateau's start)
+/// and a spring in series: balance, kinetic energy and the tube's work against RK4's.
+fn snaps(stroke: Vec<f64>, force: Vec<f64>, k_spring: f64) {
+    let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: force[0], plateau_stroke: stroke, plateau_force: force });
+    let spec = ModelSpec {
+        name: "snap".into(),
+        gravity: 9.81,
+        cars: vec![car("a", 80_000.0, 2.2), car("b", 40_000.0, 0.0)],
+        friction: Default::default(),
+        interfaces: vec![iface("ab", "a", "b", NodeSpec::Series(vec![tube, spring(k_spring)]))],
+    };
+    let e0 = 0.5 * 80_000.0 * 2.2 * 2.2;
+    let reference = run(&spec, &rk4(1e-5, 1.0)).unwrap();
+    let (ke_ref, w_ref) = figures(&reference, 0);
+    for r in [run(&spec, &dopri(1e-3, 1.0)).unwrap(), run(&spec, &dopri(1e-6, 1.0)).unwrap(), reference.clone()] {
+        let (ke, w) = figures(&r, 0);
+        assert!(r.summary().max_abs_balance_error < 1e-6, "balance {:e}", r.summary().max_abs_balance_error);
+        assert!((ke - ke_ref).abs() < 1e-5 * e0 && (w - w_ref).abs() < 1e-5 * e0, "KE {ke} vs {ke_ref}, work {w} vs {w_ref} J");
+    }
+    // the tube flowed past the drop, onto the rise behind it
+    assert!(reference.summary().elements[0].max_deflection_m > 0.03, "{}", reference.summary().elements[0].max_deflection_m);
+}
