@@ -423,13 +423,16 @@ impl<'a> Eval<'a> {
                     };
                     let mut rate_static = rate;
                     for &(child, j) in rates.iter() {
-                        let (v, frozen) = self.rate_for_force(child, self.s[j], f)?;
+                        let v = self.rate_for_force(child, self.s[j], f)?;
                         self.ds[j] = v;
                         rate_static -= v;
-                        match (frozen, &self.m.nodes[child]) {
-                            // a frozen law carries the chain's force (the ordinary law at the
-                            // same rate differs outside the regime: the work rate would kink)
-                            (true, &Node::Leaf(l)) if let Some(q) = self.m.leaves[l].work_index => {
+                        match &self.m.nodes[child] {
+                            // a single element carries the chain's force: at the rate its law
+                            // (frozen or not) gives for it, and where an end stop holds it at
+                            // rest, the stop does (its law at rest would give its static force;
+                            // a frozen law's ordinary one at the same rate differs outside the
+                            // regime, and the work rate would kink)
+                            &Node::Leaf(l) if let Some(q) = self.m.leaves[l].work_index => {
                                 self.rate_state(l, q, self.s[j], v, f);
                                 self.out.node_force[child] = f;
                             }
@@ -929,9 +932,9 @@ impl<'a> Eval<'a> {
         self.dw[q] = f * rate;
     }
 
-    /// Deflection rate of a rate member of a series at deflection s carrying force f, and
-    /// whether it follows its frozen law ([`crate::element::Element::frozen_velocity`]).
-    fn rate_for_force(&mut self, n: usize, s: f64, f: f64) -> Result<(f64, bool)> {
+    /// Deflection rate of a rate member of a series at deflection s carrying force f (on its
+    /// frozen law where it has one in a stage, [`crate::element::Element::frozen_velocity`]).
+    fn rate_for_force(&mut self, n: usize, s: f64, f: f64) -> Result<f64> {
         if let Node::Leaf(l) = &self.m.nodes[n] {
             let (l, el) = (*l, &self.m.leaves[*l].element);
             if self.frozen {
@@ -939,7 +942,7 @@ impl<'a> Eval<'a> {
                     if !Element::frozen_rate_holds(&self.h.prep[l], s, v) {
                         self.mark_left(l);
                     }
-                    return Ok((v, true));
+                    return Ok(v);
                 }
             }
             let v = el.velocity_for_force(s, f);
@@ -951,9 +954,9 @@ impl<'a> Eval<'a> {
                 if v.abs() > crate::element::REVERSAL_DEADBAND {
                     self.mark_left(l);
                 }
-                return Ok((0.0, false));
+                return Ok(0.0);
             }
-            return Ok((v, false));
+            return Ok(v);
         }
         // (the node's state is written at the solution, which marks its frozen laws there)
         let marking = std::mem::replace(&mut self.marking, false);
@@ -972,7 +975,7 @@ impl<'a> Eval<'a> {
         if !r.converged {
             return Err(self.fail());
         }
-        Ok((r.x, false))
+        Ok(r.x)
     }
 }
 

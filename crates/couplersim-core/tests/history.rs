@@ -436,3 +436,25 @@ fn a_rubber_leaving_its_solid_block_behind_a_gap_keeps_the_balance() {
         assert!(s.max_abs_balance_error < 2e-6, "{}: balance error {:e}", s.elements[0].name, s.max_abs_balance_error);
     }
 }
+
+/// A hydraulic buffer driven onto its end stop, in series with a spring: the stop carries the
+/// chain's force, and so does the buffer's reported force. Before, a buffer held at rest
+/// reported its static force instead: 200 kN here at t = 0 with the chain unloaded, and in
+/// the hydraulic rig test at 12 km/h 29.1 kN on its end stop while the chain carried
+/// 35926 kN (its peak 5759 kN).
+#[test]
+fn a_hydraulic_buffer_at_its_end_stop_carries_the_chain_force() {
+    let spec = into_wall(80_000.0, 3.0, NodeSpec::Series(vec![el("hydraulic", hydraulic_linear(2e5, 1e5)), el("spring", ElementKind::LinearSpring { k: 1e7 })]));
+    for opts in [dopri(1e-6, 1.0), rk4(1e-4, 1.0)] {
+        let r = run(&spec, &opts).unwrap();
+        let s = r.summary();
+        assert!(s.elements[0].max_deflection_m >= 0.5 - 1e-9, "the buffer reached its end stop: {}", s.elements[0].max_deflection_m);
+        let n = r.elem_names.len();
+        for i in 0..r.n_samples() {
+            let (a, b) = (r.elem_force[i * n], r.elem_force[i * n + 1]);
+            assert!((a - b).abs() <= 1e-6 * b.abs().max(1e3), "t = {}: buffer {a} N, spring {b} N", r.time[i]);
+        }
+        assert!(rel(s.elements[0].peak_force_n, s.interfaces[0].peak_force_n) < 1e-9, "{} vs {}", s.elements[0].peak_force_n, s.interfaces[0].peak_force_n);
+        assert!(s.max_abs_balance_error < 1e-6, "{:e}", s.max_abs_balance_error);
+    }
+}
