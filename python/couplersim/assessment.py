@@ -13,6 +13,10 @@ they cannot disagree).
   the time average of |a| over the car's collision pulse, the interval from the first to the
   last sample with |a| >= ``pulse_threshold_g`` (default 0.5 g, above the 0.15 g of a sliding
   braked car). A car is flagged when its mean deceleration exceeds ``decel_limit_g``.
+  The samples must resolve the pulse: where a car's peak over every step is above the limit
+  (so its mean could be), but its sampled peak falls short of it by more than 10 % or fewer
+  than 10 samples lie in its pulse, the car's verdict is *unresolved*, and the assessment
+  does not pass (a coarse ``output_dt`` could otherwise hide an exceedance).
   The default limit, 5 g, follows EN 15227's limit on the mean longitudinal deceleration of
   the vehicles' survival spaces in its collision scenarios 1 and 2; it is an assumption of
   this assessment (the rigid-car model has one acceleration per car, no survival space; no
@@ -38,6 +42,10 @@ from . import units
 DEFAULT_DECEL_LIMIT_G = 5.0
 #: |a| above which a car is in its collision pulse, g
 DEFAULT_PULSE_THRESHOLD_G = 0.5
+#: the samples resolve a pulse whose sampled peak is at least this share of the peak over
+#: every step, with at least PULSE_SAMPLES samples in it
+RESOLVED_PEAK_SHARE = 0.9
+PULSE_SAMPLES = 10
 G = units.g  # the g of every acceleration in g in the results (summary.json uses the same)
 
 LIMIT_BASIS = (
@@ -93,17 +101,27 @@ def deceleration(
         else:
             mean, start, end = 0.0, None, None
         c = info.get(name, {})
+        every_step = _f(c.get("peak_acceleration_g"))
+        n_pulse = int(above[-1] - above[0] + 1) if above.size else 0
+        # (a pulse whose every-step peak is below the limit cannot have a mean above it)
+        resolved = (
+            every_step is None
+            or every_step <= limit_g
+            or (a.size > 0 and a[k] >= RESOLVED_PEAK_SHARE * every_step and n_pulse >= PULSE_SAMPLES)
+        )
         rows.append(
             {
                 "car": name,
                 "train": c.get("train", ""),
                 "peak_g": _f(a[k]) if a.size else None,
                 "peak_time_s": _f(t[k]) if a.size else None,
-                "peak_every_step_g": _f(c.get("peak_acceleration_g")),
+                "peak_every_step_g": every_step,
                 "mean_g": _f(mean),
                 "pulse_start_s": start,
                 "pulse_end_s": end,
                 "exceeds_limit": bool(mean > limit_g),
+                "pulse_samples": n_pulse,
+                "resolved": bool(resolved),
                 "peak_above_limit": bool(a.size and a[k] > limit_g),
             }
         )
@@ -114,6 +132,7 @@ def deceleration(
         "mean_definition": MEAN_DEFINITION,
         "cars": rows,
         "cars_over_limit": [r["car"] for r in rows if r["exceeds_limit"]],
+        "cars_unresolved": [r["car"] for r in rows if not r["resolved"] and not r["exceeds_limit"]],
     }
 
 
@@ -234,6 +253,13 @@ def assess(
         )
     if dec["cars_over_limit"]:
         findings.append(f"mean deceleration above {decel_limit_g:g} g: " + ", ".join(dec["cars_over_limit"]))
+    if dec["cars_unresolved"]:
+        findings.append(
+            "deceleration not resolved by the output samples (peak over every step above the limit, "
+            f"sampled peak below {RESOLVED_PEAK_SHARE:.0%} of it or fewer than {PULSE_SAMPLES} samples in the pulse): "
+            + ", ".join(dec["cars_unresolved"])
+            + "; run again with a shorter output_dt"
+        )
     if fr:
         findings.append(f"{len(fr)} shear-bolt fracture(s)")
     return {
@@ -242,7 +268,7 @@ def assess(
         "energy": energy(summary),
         "solid_contact": sol,
         "fractures": fr,
-        "passed": not st["exceedances"] and not dec["cars_over_limit"],
+        "passed": not st["exceedances"] and not dec["cars_over_limit"] and not dec["cars_unresolved"],
         "findings": findings or ["no stroke exceedance, no car above the deceleration limit"],
     }
 

@@ -65,6 +65,28 @@ def test_mean_deceleration_is_the_pulse_average() -> None:
     assert r["mean_g"] == pytest.approx(20 / np.pi, rel=2e-3) and r["exceeds_limit"]
 
 
+def test_a_pulse_the_samples_do_not_resolve_does_not_pass() -> None:
+    # the 10 g half-sine pulse of 0.1 s again, its peak over every step known to the core: at
+    # 1 ms samples it is resolved; at 90 ms the samples miss its peak (they read a mean of
+    # 1.6 g, below the limit) and the verdict is unresolved, not a pass
+    summary = {"cars": [{"name": "c", "train": "T", "peak_acceleration_g": 10.0}]}
+
+    def at(dt: float, limit_g: float = 6.0) -> dict:
+        t = np.arange(0.0, 0.3 + dt / 2, dt) + 0.013
+        a = np.where((t > 0.1) & (t < 0.2), -10 * assessment.G * np.sin(np.pi * (t - 0.1) / 0.1), 0.0)
+        return assessment.assess(summary, pd.DataFrame({"time_s": t, "car": "c", "acceleration_mps2": a}), decel_limit_g=limit_g)
+
+    fine = at(1e-3)
+    assert fine["deceleration"]["cars"][0]["resolved"] and fine["deceleration"]["cars_over_limit"] == ["c"]
+    coarse = at(0.09)
+    (r,) = coarse["deceleration"]["cars"]
+    assert r["mean_g"] < 6.0 and not r["exceeds_limit"] and not r["resolved"] and r["pulse_samples"] < 10
+    assert coarse["deceleration"]["cars_unresolved"] == ["c"] and not coarse["passed"]
+    assert any("not resolved by the output samples" in f and "c;" in f for f in coarse["findings"])
+    # a pulse whose peak over every step is below the limit cannot exceed it, however sampled
+    assert at(0.09, limit_g=12.0)["passed"]
+
+
 def test_energy_shares_add_up(tmp_path: Path) -> None:
     s = _run(EXCEEDS, tmp_path / "e")
     e = s["assessment"]["energy"]
