@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import subprocess
 import sys
 import tomllib
@@ -375,6 +376,27 @@ def test_run_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
     with pytest.raises(SystemExit) as ei:
         cli.main(["run", str(GOOD), "--solver", "euler"])
     assert ei.value.code == 2
+
+
+@pytest.mark.skipif(not REAL_SCENARIO, reason="needs couplersim.scenario")
+@pytest.mark.parametrize("name", ["{victim}", "../escaped"])
+def test_a_scenario_name_that_is_a_path_is_refused(name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """The name names the default results folder (results/<name>): an absolute or climbing
+    name wrote outside results/ (and with --force replaced that folder)."""
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "thesis.txt").write_text("precious")
+    work = tmp_path / "work"
+    work.mkdir()
+    name = name.format(victim=victim)
+    scen = tmp_path / "s.toml"
+    scen.write_text(GOOD.read_text().replace('name = "two_cars_wall"', f"name = {json.dumps(name)}"))
+    monkeypatch.chdir(work)
+    code, _, err = run(["run", str(scen), "--force", "--quiet", "--no-report", "--duration", "0.05"], capsys)
+    assert code == 2
+    assert f"{scen}, line 4: name = {name!r}" in err and "plain folder name" in err
+    assert (victim / "thesis.txt").read_text() == "precious" and sorted(os.listdir(victim)) == ["thesis.txt"]
+    assert sorted(os.listdir(tmp_path)) == ["s.toml", "victim", "work"] and list(work.iterdir()) == []
 
 
 @pytest.mark.skipif(not (REAL_SCENARIO and CONSIST.exists()), reason="needs couplersim.scenario and the test library")

@@ -437,6 +437,16 @@ ERROR_CASES = [
     ("braked without friction", 'braked = true\nfriction = "wheel_rail"\n', "braked = true\n", "trains[1].braked", True,
      "braked = true", ["a braked train needs a friction curve"]),
     ("missing speed", "speed_kmh = 15.0\n", "", "collision.speed", None, "[collision]", ["give speed_kmh or speed_mps"]),
+    # the name is the results folder's name (results/<name>): a plain folder name only
+    ("name is an absolute path", 'name = "three_into_three"', 'name = "/tmp/victim"', "name", "/tmp/victim", 'name = "/tmp/victim"',
+     ["not usable as the results folder name", "holds '/'", "plain folder name"]),
+    ("name climbs out of results", 'name = "three_into_three"', 'name = "../x"', "name", "../x", 'name = "../x"', ["holds '/'"]),
+    ("name is the parent folder", 'name = "three_into_three"', 'name = ".."', "name", "..", 'name = ".."', ["starts with '.'"]),
+    ("name with a backslash", 'name = "three_into_three"', 'name = "a\\\\b"', "name", "a\\b", 'name = "a', ["holds '\\\\'"]),
+    ("name with a control character", 'name = "three_into_three"', 'name = "a\\tb"', "name", "a\tb", 'name = "a', ["holds '\\t'"]),
+    ("name with a colon", 'name = "three_into_three"', 'name = "c:x"', "name", "c:x", 'name = "c:x"', ["holds ':'"]),
+    ("empty name", 'name = "three_into_three"', 'name = ""', "name", "", 'name = ""', ["the name is empty"]),
+    ("reserved name", 'name = "three_into_three"', 'name = "NUL"', "name", "NUL", 'name = "NUL"', ["reserved device name"]),
 ]
 
 
@@ -457,6 +467,14 @@ def test_scenario_errors(case: tuple[Any, ...], tmp_path: Path) -> None:
     for part in parts:
         assert part in msg, (part, msg)
     assert e.expected
+
+
+def test_plain_names_are_accepted_and_a_bad_file_stem_is_refused(tmp_path: Path) -> None:
+    for name in ("rig_rubber_buffer_7.0kmh", "explicit features", "Zug-A (25 kmh)", "größe"):
+        assert loads(BASE.replace('"three_into_three"', json.dumps(name)), reference=False).name == name
+    # without a name the file stem names the folder; a stem like '.' is refused, pointing to `name`
+    e = scenario_error(BASE.replace('name = "three_into_three"\n', ""), tmp_path, name="..toml")
+    assert e.key == "name" and e.missing and "the file stem '.'" in str(e) and 'give name = "..."' in str(e)
 
 
 def test_toml_syntax_error_names_file_and_line(tmp_path: Path) -> None:

@@ -248,6 +248,8 @@ def _build(doc: dict[str, Any], src: Source, extra: list[Any], reference: bool) 
             reason="the scenario describes no model",
         )
     name = top["name"] if top["name"] is not None else (src.file.stem if src.file is not None else "")
+    if top["name"] is not None or name:
+        _check_name(src, name, given=top["name"] is not None)
     gravity = top["gravity"] if top["gravity"] is not None else 9.81
     b = _Builder(src, lib, warnings)
     if consist:
@@ -276,6 +278,45 @@ def _build(doc: dict[str, Any], src: Source, extra: list[Any], reference: bool) 
         library=[str(f) for f in lib.folders],
         components=components,
     )
+
+
+#: characters no file name may hold on common systems (Windows forbids these; '/' everywhere)
+_BAD_NAME_CHARS = set('/\\<>:"|?*')
+_RESERVED_NAMES = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
+#: at most this many bytes (UTF-8), leaving room in a 255-byte file name for the temporary
+#: folder's ``.<name>.tmp-<pid>``
+MAX_NAME_BYTES = 200
+
+
+def name_problem(name: str) -> str | None:
+    """What keeps ``name`` from being a plain folder name (``results/<name>`` of
+    ``couplersim run``), or None when it is one."""
+    bad = sorted({c for c in name if c in _BAD_NAME_CHARS or ord(c) < 32 or ord(c) == 127})
+    if not name:
+        return "the name is empty"
+    if bad:
+        return "it holds " + ", ".join(repr(c) for c in bad)
+    if name.startswith("."):
+        return "it starts with '.' (a hidden or parent folder)"
+    if name != name.strip() or name.endswith("."):
+        return "it starts or ends with a space, or ends with '.'"
+    if name.split(".")[0].upper() in _RESERVED_NAMES:
+        return f"'{name.split('.')[0]}' is a reserved device name on Windows"
+    if len(name.encode("utf-8")) > MAX_NAME_BYTES:
+        return f"it is longer than {MAX_NAME_BYTES} bytes"
+    return None
+
+
+def _check_name(src: Source, name: str, given: bool) -> None:
+    """The scenario's name names its results folder: refuse anything but a plain folder name."""
+    problem = name_problem(name)
+    if problem is None:
+        return
+    expected = "a plain folder name (not empty, not starting with '.', without / \\ < > : \" | ? * or control characters)"
+    if given:
+        raise src.error(("name",), name, expected, reason=f"not usable as the results folder name: {problem}")
+    raise ScenarioError(src.file, "name", MISSING, expected, line=None,
+                        reason=f"the default name, the file stem {name!r}, is not usable as the results folder name ({problem}): give name = \"...\"")
 
 
 def _reference_path() -> Path:
