@@ -398,22 +398,68 @@ def _cmd_gui(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _fit_inputs(args: argparse.Namespace) -> list[Path]:
+    """The files ``couplersim fit`` reads: the records (a folder: its *.csv) and the --series
+    item with the tables it names."""
+    import tomllib
+
+    files: list[Path] = []
+    for r in args.records:
+        p = Path(r)
+        files.extend(sorted(p.glob("*.csv")) if p.is_dir() else [p])
+    if args.series:
+        s = Path(args.series)
+        files += [s, s.with_suffix(".csv")]
+        try:
+            doc = tomllib.loads(s.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            doc = {}  # the library loader reports a bad item
+        files += [s.parent / v for v in doc.values() if isinstance(v, str) and v.lower().endswith(".csv")]
+    return files
+
+
+def _check_fit_outputs(outputs: list[tuple[str, Path]], inputs: list[Path], force: bool) -> None:
+    """Refuse outputs that are inputs (even with --force: a record is never replaced), that
+    collide with each other, or that exist (without --force)."""
+    from .fit.output import _same_file
+
+    for i, (what, p) in enumerate(outputs):
+        for q in inputs:
+            if _same_file(p, q):
+                raise BadInput(f"{what} '{p}' is the input '{q}': couplersim fit never replaces its inputs; choose another name")
+        for what2, p2 in outputs[:i]:
+            if _same_file(p, p2):
+                raise BadInput(f"{what} '{p}' is also the {what2}; choose another name")
+        if p.exists() and not force:
+            raise BadInput(f"{what} '{p}' exists; use --force to replace it")
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     from . import fit as cfit
+    from .fit.validation import DEVIATION_LIMIT, plot_validation
 
     out = Path(args.out)
     if out.suffix != ".toml":
         raise BadInput(f"--out must name a library item file ending in .toml, got '{out}'")
-    for p in (out, out.with_suffix(".csv")):
-        if p.exists() and not args.force:
-            raise BadInput(f"'{p}' exists; use --force to replace it")
     for r in args.records:
         if not Path(r).exists():
             raise BadInput(f"record '{r}' not found")
+    if args.series and not Path(args.series).is_file():
+        raise BadInput(f"--series item '{args.series}' not found (expected a library item .toml file)")
+    inputs = _fit_inputs(args)
+    outputs = [("item", out), ("item table", out.with_suffix(".csv"))]
+    if args.json:
+        outputs.append(("--json file", Path(args.json)))
+    _check_fit_outputs(outputs, inputs, args.force)
     records = cfit.read_records(args.records)
     for r in records:
         for w in r.warnings:
             print(f"couplersim: warning: {w}", file=sys.stderr)
+    plots = Path(args.plots) if args.plots else out.with_name(out.stem + "_fit")
+    if not args.no_plots:
+        pngs = [plots / f"{r.name}.png" for r in records] + ([plots / "force_map.png"] if args.kind == "hydraulic_buffer" else [])
+        outputs += [("plot", p) for p in pngs]
+        _check_fit_outputs(outputs, inputs, args.force)
     opts: dict[str, Any] = {"cutoff_hz": args.cutoff_hz if args.cutoff_hz is not None else cfit.DEFAULT_CUTOFF_HZ[args.kind],
                             "zero": not args.no_zero, "name": out.stem}
     if args.kind == "deformation_tube":
@@ -430,9 +476,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     if args.kind == "hydraulic_buffer" and args.v_max_mps:
         opts["v_max"] = args.v_max_mps
     f = cfit.fit(args.kind, records, **opts)
-    plots = Path(args.plots) if args.plots else out.with_name(out.stem + "_fit")
-    v = cfit.validate_fit(f, plots=None if args.no_plots else plots)
-    path = cfit.write_component(f, out, validation=v, overwrite=args.force)
+    v = cfit.validate_fit(f)
     print(f"couplersim fit {args.kind}: {len(records)} record(s), filter {opts['cutoff_hz']:g} Hz, "
           f"zero offsets {'off' if args.no_zero else 'from the pre-impact samples'}")
     for c in f.report["conditioning"]:
@@ -443,9 +487,22 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     print()
     print("validation (each rig test re-simulated with the fitted component):")
     print(v.table())
-    if v.plots:
+    poor = {k: d for k, d in v.worst().items() if not d <= DEVIATION_LIMIT}  # NaN counts as poor
+    if poor and not args.accept_poor_fit:
+        raise BadInput(
+            "the fitted component does not reproduce its records: largest deviation "
+            + ", ".join(f"{k} {100 * d:.4g} %" for k, d in poor.items())
+            + f", above the limit of {100 * DEVIATION_LIMIT:g} % (docs/fitting.md); check the records (units in the "
+            "headers, mass, sensor signs) or pass --accept-poor-fit to write it anyway; nothing was written"
+        )
+    path = cfit.write_component(f, out, validation=v, overwrite=args.force)
+    if not args.no_plots:
+        v.plots = plot_validation(f, v, plots)
         print(f"\noverlay plots: {plots}/ ({len(v.plots)} PNG)")
     print(f"component written to {path} (+ {path.with_suffix('.csv').name})")
+    if poor:
+        print(f"couplersim: warning: written although the fit is poor (--accept-poor-fit): "
+              + ", ".join(f"{k} {100 * d:.4g} %" for k, d in poor.items()), file=sys.stderr)
     if args.json:
         write_text_atomic(Path(args.json), json.dumps({"report": f.report, "validation": v.as_dict()}, indent=2, default=float) + "\n")
     return EXIT_OK
@@ -639,7 +696,9 @@ def build_parser() -> argparse.ArgumentParser:
     fi.add_argument("--plots", metavar="DIR", help="folder for the overlay PNGs (default: <out stem>_fit next to --out)")
     fi.add_argument("--no-plots", action="store_true", help="no plots")
     fi.add_argument("--json", metavar="FILE", help="also write the fit report and validation as JSON")
-    fi.add_argument("--force", action="store_true", help="replace an existing item")
+    fi.add_argument("--accept-poor-fit", action="store_true",
+                    help="write the item even when the re-simulated tests miss a record by more than 10 %% (see docs/fitting.md)")
+    fi.add_argument("--force", action="store_true", help="replace an existing item, --json file and plots (never an input)")
     fi.set_defaults(func=_cmd_fit)
 
     gu = _sub(

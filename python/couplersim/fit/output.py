@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -12,9 +13,27 @@ from ..scenario._toml import dumps_toml
 from .fitting import Fit
 
 
-def _csv(path: Path, header: list[str], rows: list[list[float]]) -> None:
+def _csv(header: list[str], rows: list[list[float]]) -> str:
     lines = [",".join(header)] + [",".join(f"{v:.10g}" for v in r) for r in rows]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return "\n".join(lines) + "\n"
+
+
+def _write_both(files: list[tuple[Path, str]]) -> None:
+    """Write the files of an item together: each to a temporary name in its folder, and only
+    when all are written renamed into place; on a failure the temporaries are removed and the
+    old files are left as they were (the item is never half old, half new)."""
+    tmps: list[Path] = []
+    try:
+        for p, text in files:
+            tmp = p.with_name(f".{p.name}.tmp-{os.getpid()}-{threading.get_ident()}")
+            with open(tmp, "x", encoding="utf-8") as fh:  # "x": never write through someone else's file
+                tmps.append(tmp)
+                fh.write(text)
+        for (p, _), tmp in zip(files, tmps):
+            os.replace(tmp, p)
+    finally:
+        for tmp in tmps:
+            tmp.unlink(missing_ok=True)
 
 
 def _clean(v: Any) -> Any:
@@ -39,6 +58,10 @@ def write_component(fit: Fit, out: str | os.PathLike[str], *, validation: Any = 
         out = out.with_suffix(".toml")
     csv = out.with_suffix(".csv")
     for p in (out, csv):
+        for r in fit.records:
+            # never replace a record the item was fitted from, whatever overwrite says
+            if r.file is not None and _same_file(p, r.file):
+                raise FileExistsError(f"{p} is one of the records it was fitted from ({r.file}); choose another name")
         if p.exists() and not overwrite:
             raise FileExistsError(f"{p} exists; pass overwrite=True (--force) to replace it")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -48,20 +71,20 @@ def write_component(fit: Fit, out: str | os.PathLike[str], *, validation: Any = 
     if isinstance(el, RubberBuffer):
         doc.update(description=description or "Rubber buffer fitted from rig records", curve=csv.name,
                    k_eq_kN_per_mm=el.k_eq / 1e6, k_solid_kN_per_mm=el.k_solid / 1e6, k_tension_kN_per_mm=el.k_tension / 1e6)
-        _csv(csv, ["deflection_mm", "loading_kN", "unloading_kN"],
+        table = _csv(["deflection_mm", "loading_kN", "unloading_kN"],
              [[d * 1e3, lo / 1e3, un / 1e3] for d, lo, un in zip(el.deflection, el.loading, el.unloading)])
     elif isinstance(el, HydraulicBuffer):
         doc.update(description=description or "Hydraulic buffer fitted from rig records", map=csv.name,
                    return_damping_kN_s_per_m=el.return_damping / 1e3, extrapolation=el.extrapolation)
-        _csv(csv, ["stroke_mm", "velocity_mps", "force_kN"],
+        table = _csv(["stroke_mm", "velocity_mps", "force_kN"],
              [[s * 1e3, v, el.force[j][i] / 1e3] for j, v in enumerate(el.velocity) for i, s in enumerate(el.stroke)])
     elif isinstance(el, DeformationTube):
         doc.update(description=description or "Deformation tube fitted from rig records", k_kN_per_mm=el.k / 1e6,
                    trigger_force_kN=el.trigger_force / 1e3, plateau=csv.name)
-        _csv(csv, ["stroke_mm", "force_kN"], [[s * 1e3, f / 1e3] for s, f in zip(el.plateau_stroke, el.plateau_force)])
+        table = _csv(["stroke_mm", "force_kN"], [[s * 1e3, f / 1e3] for s, f in zip(el.plateau_stroke, el.plateau_force)])
     elif isinstance(el, CarBody):
         doc.update(description=description or "Car-body end structure fitted from a crush record", curve=csv.name)
-        _csv(csv, ["crush_mm", "force_kN"], [[s * 1e3, f / 1e3] for s, f in zip(el.crush, el.force)])
+        table = _csv(["crush_mm", "force_kN"], [[s * 1e3, f / 1e3] for s, f in zip(el.crush, el.force)])
     else:  # pragma: no cover
         raise TypeError(f"cannot write a {el.kind}")
     facts = []
@@ -80,10 +103,19 @@ def write_component(fit: Fit, out: str | os.PathLike[str], *, validation: Any = 
                          "conditioning": rep["conditioning"], "per_record": rep.get("per_record")}),
     }
     text = dumps_toml(_clean(doc), "couplersim component fitted from rig records (couplersim fit); see docs/fitting.md")
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, out)
+    _write_both([(csv, table), (out, text)])
     return out
+
+
+def _same_file(a: Path, b: str | os.PathLike[str]) -> bool:
+    """``a`` and ``b`` are the same file (the same path once resolved, or a hard link)."""
+    b = Path(b)
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 __all__ = ["write_component"]

@@ -22,6 +22,12 @@ from .rig import RigRun, run_rig
 from .signal import Conditioned, branches
 
 
+#: the largest deviation (model against record, any figure of :meth:`Validation.worst`) that
+#: ``couplersim fit`` accepts without --accept-poor-fit. The shipped records fit within 1.3 %;
+#: a wrong unit or mass in a record is off by orders of magnitude (docs/fitting.md)
+DEVIATION_LIMIT = 0.10
+
+
 def _work(x: np.ndarray, f: np.ndarray) -> float:
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(x)))
 
@@ -219,4 +225,4 @@ def plot_validation(fit: Fit, v: Validation, folder: Path) -> list[Path]:
     return paths
 
 
-__all__ = ["Validation", "RecordFit", "validate_fit", "plot_validation"]
+__all__ = ["Validation", "RecordFit", "validate_fit", "plot_validation", "DEVIATION_LIMIT"]
