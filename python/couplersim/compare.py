@@ -3,7 +3,8 @@ DIR_B [...]``.
 
 Reads each results folder (:class:`couplersim.plots.RunData`) and writes a comparison folder
 (default ``comparison/``; written atomically like a results folder: complete or absent, an
-existing one replaced only with ``--force``):
+existing one replaced only with ``--force`` and only if it is a comparison folder (holds
+``comparison.json``) or empty; never one of the runs compared or a folder holding one):
 
 * ``comparison.html`` (self-contained) and ``comparison.pdf``, ``plots/*.png``;
 * ``comparison.json`` — the tabulated figures of every run and their differences from the
@@ -292,6 +293,7 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
     paths = [Path(f) for f in folders]
     if len(paths) < 2:
         raise ValueError("compare needs at least two results folders")
+    check_target(out_dir, force, "comparison", paths)  # fail before the runs are read and the figures made
     runs = [RunData.from_folder(p, label) for p, label in zip(paths, _labels(paths))]
     # every run assessed (in memory) at the first run's deceleration limit, so the table
     # compares like with like, also for folders written before the assessment existed
@@ -301,7 +303,6 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
     limit = decel_limit_of(runs[0].summary) or DEFAULT_DECEL_LIMIT_G
     for r in runs:
         ensure_assessment(r, limit)
-    check_target(out_dir, force)  # fail before the figures are made
     cmp = comparison_data(runs)
     figs = figures(runs)
 
@@ -320,7 +321,7 @@ def write_comparison(folders: Sequence[str | os.PathLike[str]], out_dir: str | o
             for nf in figs:
                 pdf.savefig(nf.figure)
 
-    out, _ = write_folder(out_dir, force, fill)
+    out, _ = write_folder(out_dir, force, fill, "comparison", paths)
     return out
 
 

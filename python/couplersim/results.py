@@ -3,7 +3,8 @@
 :func:`write_results` writes the folder atomically: everything goes into a temporary folder
 next to the target (same parent, ``.<name>.tmp-<pid>``), which is renamed into place only when
 complete. An existing folder is never touched unless ``force=True``, and then it is replaced
-only after the new one is complete. On any failure the temporary folder is removed, so a
+only if it is a results folder (holds ``summary.json``) or empty, and only after the new one is
+complete. On any failure the temporary folder is removed, so a
 results folder is either complete or absent.
 
 Folder contents (engineering units, named in the column names; tables in tidy long form, one
@@ -78,12 +79,18 @@ class ReportFailed(RuntimeError):
         self.error = error
 
 
-class ResultsExistError(FileExistsError):
-    """The results folder exists already and ``force`` was not given."""
+#: The file each kind of folder is known by (``summary.json`` of a results folder,
+#: ``comparison.json`` of a comparison folder): ``force`` replaces only a folder holding it,
+#: or an empty one.
+FOLDER_MARKERS = {"results": "summary.json", "comparison": "comparison.json"}
 
-    def __init__(self, path: Path) -> None:
+
+class ResultsExistError(FileExistsError):
+    """The results (or comparison) folder exists already and ``force`` was not given."""
+
+    def __init__(self, path: Path, kind: str = "results") -> None:
         super().__init__(
-            f"results folder '{path}' exists already; it was left untouched "
+            f"{kind} folder '{path}' exists already; it was left untouched "
             "(use --force to replace it, or --out to choose another folder)"
         )
         self.path = path
@@ -619,27 +626,52 @@ def _remove_empty(dirs: Iterable[Path]) -> None:
             pass
 
 
-def check_target(out_dir: str | os.PathLike[str], force: bool = False) -> Path:
-    """Raise :class:`ResultsExistError` when ``out_dir`` exists and ``force`` is false (or
-    ``FileExistsError`` when it is a file); returns the path."""
+def check_target(
+    out_dir: str | os.PathLike[str], force: bool = False, kind: str = "results", inputs: Iterable[str | os.PathLike[str]] = ()
+) -> Path:
+    """Check that the ``kind`` folder (:data:`FOLDER_MARKERS`) ``out_dir`` may be written;
+    returns the path. Raises :class:`ResultsExistError` when it exists and ``force`` is false,
+    and ``FileExistsError`` when it is a file or link, when (with ``force``) it is a folder
+    neither empty nor holding the kind's marker file (a folder of the user's, never replaced),
+    or when it is, or holds, one of ``inputs`` (what the command reads; even with ``force``)."""
     out = Path(out_dir)
+    target = out.resolve()
+    for p in inputs:
+        q = Path(p).resolve()
+        if q == target or target in q.parents:
+            what = "is" if q == target else "holds"
+            raise FileExistsError(f"'{out}' {what} the input '{p}'; it was left untouched (choose another --out)")
     if out.exists() or out.is_symlink():
         if not out.is_dir() or out.is_symlink():
-            raise FileExistsError(f"'{out}' exists and is not a results folder; it was left untouched")
+            raise FileExistsError(f"'{out}' exists and is not a {kind} folder; it was left untouched")
         if not force:
-            raise ResultsExistError(out)
+            raise ResultsExistError(out, kind)
+        marker = FOLDER_MARKERS[kind]
+        if not (out / marker).is_file() and any(out.iterdir()):
+            raise FileExistsError(
+                f"'{out}' is not a {kind} folder (it holds no {marker}) and not empty; it was left untouched "
+                f"(--force replaces only a {kind} folder or an empty one: choose another --out)"
+            )
     return out
 
 
 T = TypeVar("T")
 
 
-def write_folder(out_dir: str | os.PathLike[str], force: bool, fill: Callable[[Path], T]) -> tuple[Path, T]:
-    """Make the folder ``out_dir`` atomically: ``fill(tmp)`` writes its contents into a
+def write_folder(
+    out_dir: str | os.PathLike[str],
+    force: bool,
+    fill: Callable[[Path], T],
+    kind: str = "results",
+    inputs: Iterable[str | os.PathLike[str]] = (),
+) -> tuple[Path, T]:
+    """Make the ``kind`` folder ``out_dir`` atomically: ``fill(tmp)`` writes its contents into a
     temporary folder beside it, which is then renamed into place (an existing folder is replaced
-    only with ``force``, and only once the new one is complete; it is put back if the rename
-    fails). On any error nothing is left behind. Returns the folder and what ``fill`` returned."""
-    out = check_target(out_dir, force)
+    only with ``force``, only when :func:`check_target` allows it, and only once the new one is
+    complete; it is put back if the rename fails). On any error nothing is left behind. Returns
+    the folder and what ``fill`` returned."""
+    inputs = list(inputs)
+    out = check_target(out_dir, force, kind, inputs)
     created = _make_parents(out.parent)
     remove_stale_temps(out)
     tmp = temp_path(out)
@@ -650,7 +682,7 @@ def write_folder(out_dir: str | os.PathLike[str], force: bool, fill: Callable[[P
         tmp.mkdir()
         value = fill(tmp)
         if out.exists():
-            check_target(out, force)  # it may have appeared while we wrote
+            check_target(out, force, kind, inputs)  # it may have appeared while we wrote
             if old.exists():
                 shutil.rmtree(old)
             os.rename(out, old)
@@ -693,6 +725,7 @@ def write_results(
 
 __all__ = [
     "RESULTS_SCHEMA_VERSION",
+    "FOLDER_MARKERS",
     "ResultsExistError",
     "ReportFailed",
     "build_summary",

@@ -293,11 +293,20 @@ def test_existing_folder_kept_without_force_replaced_with_force(tmp_path: Path, 
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
     assert (out / "notes.txt").read_text() == "keep me"
 
+    # --force replaces a results folder only, not a folder of the user's (repro/f2)
     code, stdout, err = run(["run", str(GOOD), "--out", str(out), "--duration", "0.05", "--quiet", "--force"], capsys)
+    assert code == 2
+    assert f"'{out}' is not a results folder (it holds no summary.json)" in err and "left untouched" in err
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"] and (out / "notes.txt").read_text() == "keep me"
+
+    res = tmp_path / "res2"
+    assert run(["run", str(GOOD), "--out", str(res), "--duration", "0.05", "--quiet"], capsys)[0] == 0
+    (res / "cars.csv").write_text("stale")
+    code, stdout, err = run(["run", str(GOOD), "--out", str(res), "--duration", "0.05", "--quiet", "--force"], capsys)
     assert code == 0, err
-    assert not (out / "notes.txt").exists()
-    assert (out / "summary.json").is_file()
-    assert stdout.strip() == f"results written to {out}"
+    assert (res / "cars.csv").read_text() != "stale"
+    assert (res / "summary.json").is_file()
+    assert stdout.strip() == f"results written to {res}"
     assert leftovers(tmp_path) == []
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -56,3 +57,21 @@ def test_compare_refuses_bad_input(folders: list[Path], tmp_path: Path) -> None:
     assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out)]) == 0
     assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out)]) == 2  # exists
     assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out), "--force"]) == 0
+
+
+def test_compare_never_replaces_its_inputs_or_other_folders(folders: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`compare A B --out A --force` replaced the run A (repro/f2)."""
+    before = {f: sorted(os.listdir(f)) for f in folders[:2]}
+    for out in (folders[0], folders[1].parent):  # an input, a folder holding the inputs
+        assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out), "--force"]) == 2
+        err = capsys.readouterr().err
+        assert f"'{out}' {'is' if out == folders[0] else 'holds'} the input" in err and "left untouched" in err
+    assert {f: sorted(os.listdir(f)) for f in folders[:2]} == before
+    # --force replaces a comparison folder only (or an empty one): not a results folder, not a folder of the user's
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("precious")
+    for out in (folders[2], mine):
+        assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out), "--force"]) == 2
+        assert "is not a comparison folder (it holds no comparison.json)" in capsys.readouterr().err
+    assert os.listdir(mine) == ["notes.txt"] and (folders[2] / "summary.json").is_file() and not (folders[2] / "comparison.json").exists()

@@ -216,16 +216,43 @@ def test_csv_is_readable_and_matches_parquet(tmp_path: Path, short_result: cs.Re
 
 
 def test_existing_folder_untouched_without_force(tmp_path: Path, short_result: cs.Result) -> None:
-    out = tmp_path / "r"
-    out.mkdir()
+    out = R.write_results(short_result, None, tmp_path / "r")
     (out / "old.txt").write_text("old")
     with pytest.raises(R.ResultsExistError) as ei:
         R.write_results(short_result, None, out)
     assert isinstance(ei.value, FileExistsError) and "--force" in str(ei.value)
-    assert sorted(os.listdir(out)) == ["old.txt"] and leftovers(tmp_path) == []
-    R.write_results(short_result, None, out, force=True)
+    assert "old.txt" in os.listdir(out) and leftovers(tmp_path) == []
+    R.write_results(short_result, None, out, force=True)  # a results folder: replaced
     assert not (out / "old.txt").exists() and (out / "summary.json").exists()
     assert leftovers(tmp_path) == []
+
+
+def test_force_replaces_only_a_results_folder_or_an_empty_one(tmp_path: Path, short_result: cs.Result) -> None:
+    """--force replaced any folder (repro/f2: run --out mydir --force deleted mydir/notes.txt)."""
+    mine = tmp_path / "mydir"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("precious")
+    with pytest.raises(FileExistsError) as ei:
+        R.write_results(short_result, None, mine, force=True)
+    assert not isinstance(ei.value, R.ResultsExistError)
+    assert f"'{mine}' is not a results folder (it holds no summary.json)" in str(ei.value) and "left untouched" in str(ei.value)
+    assert os.listdir(mine) == ["notes.txt"] and (mine / "notes.txt").read_text() == "precious"
+    # a comparison folder is not a results folder either, nor a results folder a comparison one
+    (mine / "comparison.json").write_text("{}")
+    with pytest.raises(FileExistsError, match="holds no summary.json"):
+        R.write_results(short_result, None, mine, force=True)
+    res = R.write_results(short_result, None, tmp_path / "res")
+    with pytest.raises(FileExistsError, match="holds no comparison.json"):
+        R.check_target(res, True, "comparison")
+    # what a command reads is never replaced, nor a folder holding it
+    with pytest.raises(FileExistsError, match="is the input"):
+        R.check_target(res, True, "results", inputs=[res])
+    with pytest.raises(FileExistsError, match="holds the input"):
+        R.check_target(tmp_path, True, "results", inputs=[res / "." / ".." / "res"])
+    assert leftovers(tmp_path) == []
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert R.write_results(short_result, None, empty, force=True) == empty and (empty / "summary.json").is_file()
 
 
 def test_a_file_in_the_way_is_an_error(tmp_path: Path, short_result: cs.Result) -> None:
