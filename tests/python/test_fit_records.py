@@ -148,3 +148,59 @@ def test_no_pre_impact_part(tmp_path: Path) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="does not exist"):
         F.read_record(tmp_path / "none.csv")
+
+
+@pytest.mark.parametrize("edit, why", [
+    (lambda l: l.replace("time_s,force_kN,", "time_s,force_N,"), "J, 0.001002 x the kinetic energy 4184 J"),
+    (lambda l: l.replace(",displacement_mm,", ",displacement_m,"), "e+06 J, 1002 x the kinetic energy 4184 J"),
+    (lambda l: l.replace("# mass_t = 20.5", "# mass_kg = 20.5"), "J, 1002 x the kinetic energy 4.184 J"),
+])
+def test_energy_balance_catches_a_wrong_unit(tmp_path: Path, edit, why: str) -> None:  # type: ignore[no-untyped-def]
+    # review: a wrong unit made a nonsense item (K_eq 0.10 kN/mm, solid onset 68 m). The work
+    # up to the largest stroke must be the test mass's kinetic energy (shipped records: within 1.1 %)
+    p = _edit(tmp_path, lambda L: [edit(l) for l in L])
+    with pytest.raises(ScenarioError, match="energy balance") as e:
+        F.read_record(p)
+    msg = str(e.value)
+    assert str(p) in msg and why in msg and "within 30 %" in msg and "a wrong unit" in msg and "mass" in msg
+
+
+def test_a_dead_displacement_channel_is_named(tmp_path: Path) -> None:
+    def fn(lines: list[str]) -> list[str]:
+        h = _header_index(lines)
+        return lines[: h + 1] + [",".join(c if i != 2 else "0.600" for i, c in enumerate(l.split(","))) for l in lines[h + 1:]]
+
+    p = _edit(tmp_path, fn)
+    with pytest.raises(ScenarioError, match="energy balance") as e:
+        F.read_record(p)
+    assert str(p) in str(e.value) and "is 0 J, 0 x the kinetic energy" in str(e.value)
+
+
+def _synth_with_displacement(tmp_path: Path, fn, offset: float = 0.0) -> Path:  # type: ignore[no-untyped-def]
+    from couplersim.fit import synth
+    from couplersim.scenario import Library
+
+    s = synth.Sensors(displacement_offset=offset)
+    p = synth.synthesize(synth.RigTest("rubber_buffer", 20.5e3, 2.3 / 3.6, 0.14, 4000.0, s),
+                         Library(env=False).node("rubber_buffer"), tmp_path, 1)
+    lines = p.read_text().splitlines()
+    h = _header_index(lines)
+    out = lines[: h + 1]
+    for l in lines[h + 1:]:
+        c = l.split(",")
+        c[2] = f"{fn(float(c[2])):.3f}"
+        out.append(",".join(c))
+    p.write_text("\n".join(out) + "\n")
+    return p
+
+
+def test_signs_are_judged_after_the_zero_offset(tmp_path: Path) -> None:
+    # review: a correct sensor reading -30 mm at rest was refused as reversed, and a reversed
+    # sensor reading +30 mm at rest was accepted (and fitted to nonsense)
+    ok = _synth_with_displacement(tmp_path / "a", lambda x: x, offset=-30e-3)
+    c = F.condition(F.read_record(ok), 200.0)
+    assert abs(c.report["displacement_offset_mm"] + 30.0) < 0.1 and abs(float(c.displacement.max()) - 22.9e-3) < 0.2e-3
+    rev = _synth_with_displacement(tmp_path / "b", lambda x: 30.0 - x)
+    with pytest.raises(ScenarioError, match="displacement_sign = -1") as e:
+        F.read_record(rev)
+    assert "mostly negative relative to its reading before the impact" in str(e.value) and e.value.key == "displacement_mm"

@@ -67,6 +67,9 @@ _QUANTITY = {"time": "time", "force": "force", "displacement": "length", "speed"
 GAP_FACTOR = 3.0
 #: fewest samples a record must have
 MIN_SAMPLES = 50
+#: the largest share by which the work of the force up to the largest stroke may differ from
+#: the test mass's kinetic energy (the shipped records: 1.1 % at most)
+ENERGY_TOLERANCE = 0.30
 
 
 @dataclass
@@ -198,24 +201,46 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
     if jitter > 0.1:
         warnings.append(f"{p}: sampling interval varies by up to {100 * jitter:.0f} % of {med * 1e3:.4g} ms")
 
-    # sign conventions: compression positive
+    # sign conventions: compression positive, judged on each signal less its pre-impact reading
+    # (a sensor not zeroed may read anything at rest)
+    fb, xb, i_imp = _pre_impact(f, x, 1.0 / med)
+    fz, xz = f - fb, x - xb
+    at_rest = "" if fb == 0.0 and xb == 0.0 else " relative to its reading before the impact"
     fc = cols["force"]
-    fmax, fmin = float(f.max()), float(f.min())
+    fmax, fmin = float(fz.max()), float(fz.min())
     if abs(fmin) > abs(fmax):
-        i = int(np.argmin(f))
+        i = int(np.argmin(fz))
         raise fc.error(
             i, "compression positive (the largest force of an impact test is compressive)",
-            reason=f"the force is mostly negative (down to {fmin / 1e3:.4g} kN, up to only {fmax / 1e3:.4g} kN): "
-            "the load cell reads compression negative; if so, declare it with '# force_sign = -1'",
+            reason=f"the force is mostly negative{at_rest} (down to {fmin / 1e3:.4g} kN, up to only {fmax / 1e3:.4g} kN): "
+            + ("the load cell is declared reversed ('# force_sign = -1'): is it?" if signs["force"] < 0 else
+               "the load cell reads compression negative; if so, declare it with '# force_sign = -1'"),
         )
     xc = cols["displacement"]
-    xmax, xmin = float(x.max()), float(x.min())
+    xmax, xmin = float(xz.max()), float(xz.min())
     if abs(xmin) > abs(xmax):
-        i = int(np.argmin(x))
+        i = int(np.argmin(xz))
         raise xc.error(
             i, "compression (stroke) positive",
-            reason=f"the displacement is mostly negative (down to {xmin * 1e3:.4g} mm, up to only {xmax * 1e3:.4g} mm): "
-            "declare a reversed sensor with '# displacement_sign = -1'",
+            reason=f"the displacement is mostly negative{at_rest} (down to {xmin * 1e3:.4g} mm, up to only {xmax * 1e3:.4g} mm): "
+            + ("the sensor is declared reversed ('# displacement_sign = -1'): is it?" if signs["displacement"] < 0 else
+               "declare a reversed sensor with '# displacement_sign = -1'"),
+        )
+    # the energy balance: up to the largest stroke the component has taken the test mass's
+    # kinetic energy (the shipped records: within 1.1 %). A wrong unit in a header (force_N over
+    # kN values, displacement_m over mm) or a wrong mass or speed is off by orders of magnitude
+    i_max = i_imp + int(np.argmax(xz[i_imp:]))
+    work = float(np.sum(0.5 * (fz[i_imp + 1:i_max + 1] + fz[i_imp:i_max]) * np.diff(xz[i_imp:i_max + 1])))
+    ke = 0.5 * float(vals["mass"]) * float(vals["impact_speed"]) ** 2
+    if not abs(work - ke) <= ENERGY_TOLERANCE * ke:
+        what = ("below zero: the force and the displacement have opposite signs (a sensor's sign?)" if work < 0 else
+                f"{work / ke:.4g} x the kinetic energy {ke:.4g} J: a wrong unit in a column header ({fc.name}, {xc.name}) or in the "
+                "mass or impact speed header line" + (", or the record ends before the test mass stops" if work < ke else ""))
+        raise ScenarioError(
+            p, "energy", f"{work:.4g} J", f"within {100 * ENERGY_TOLERANCE:g} % of the test mass's kinetic energy "
+            f"1/2 m v^2 = {ke:.4g} J (mass {float(vals['mass']):.6g} kg at {float(vals['impact_speed']):.4g} m/s)",
+            reason=f"the work of the force up to the largest stroke ({xmax * 1e3:.4g} mm), the integral of F dx, is {work:.4g} J, {what}",
+            subject="the energy balance",
         )
     if v is not None:
         vc = cols["speed"]
@@ -233,6 +258,20 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
                                  "speed_sensor", "notes", "synthetic") if vals.get(k) is not None}
     headers = {c: cols[c].name for c in cols}
     return RigRecord(p, t, f, x, v, float(vals["mass"]), float(vals["impact_speed"]), meta, warnings, headers)
+
+
+def _pre_impact(f: np.ndarray, x: np.ndarray, fs: float) -> tuple[float, float, int]:
+    """The readings of force and displacement at rest (their means before the impact, less the
+    2 ms margin of the zero offsets) and the impact sample; zero readings when the record does
+    not start before the impact (it is taken as zeroed). The impact is found on the size of the
+    force's change, so a reversed load cell finds it too."""
+    from .signal import BASELINE_SAMPLES, impact_index
+
+    i_imp = impact_index(np.abs(f - float(np.median(f[:BASELINE_SAMPLES]))))
+    pre = i_imp - max(1, int(round(0.002 * fs)))
+    if pre < BASELINE_SAMPLES:
+        return 0.0, 0.0, i_imp
+    return float(np.mean(f[:pre])), float(np.mean(x[:pre])), i_imp
 
 
 def read_records(paths: list[str | os.PathLike[str]] | tuple[Any, ...]) -> list[RigRecord]:
