@@ -387,24 +387,34 @@ def fit_hydraulic_buffer(
 # --------------------------------------------------------------------------- deformation tube
 
 
+def _inverse(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The smallest x where the non-decreasing curve y(x) reaches v (v within the curve's range)."""
+    i = np.clip(np.searchsorted(y, v, side="left"), 1, len(y) - 1)
+    y0, y1 = y[i - 1], y[i]
+    w = np.where(y1 > y0, (v - y0) / np.where(y1 > y0, y1 - y0, 1.0), 1.0)
+    return np.where(v <= y[0], x[0], x[i - 1] + np.clip(w, 0.0, 1.0) * (x[i] - x[i - 1]))
+
+
 def _series_deflection(series: list[_Element], f: np.ndarray) -> tuple[np.ndarray, str]:
     """Quasi-static deflection of the known series elements under the force history ``f``."""
     total = np.zeros_like(f)
     notes = []
     for el in series:
         if isinstance(el, RubberBuffer):
+            # the engine's law (element.rs, Rubber): the loading curve to the running force
+            # maximum (solid beyond the table, k_solid), then down the neutral line (K_eq) from
+            # there until it meets the unloading curve, then that curve: the smaller deflection
             d, lo, un = np.array(el.deflection), np.array(el.loading), np.array(el.unloading)
-            fm = np.maximum.accumulate(np.maximum(f, 0.0))
-
-            def inv(curve: np.ndarray, y: np.ndarray) -> np.ndarray:
-                top = curve[-1]
-                return np.where(y <= top, np.interp(y, curve, d), d[-1] + (y - top) / el.k_solid)
-
-            xl = inv(lo, fm)
-            xn = xl - (fm - np.maximum(f, 0.0)) / el.k_eq  # the neutral line from the running maximum
-            ux = np.interp(np.maximum(f, 0.0), un, d) if un[-1] > 0 else np.zeros_like(f)
-            total += np.maximum(xn, np.minimum(ux, xl))
-            notes.append(f"{el.name}: loading curve to the running force maximum, then its neutral line (K_eq)")
+            fp = np.maximum(f, 0.0)
+            fm = np.maximum.accumulate(fp)
+            top = float(lo[-1])
+            ad = np.where(fm <= top, _inverse(d, lo, np.minimum(fm, top)), d[-1])  # the reversal point
+            af = np.minimum(fm, top)
+            xn = ad - (af - fp) / el.k_eq
+            ux = np.where(fp <= un[-1], _inverse(d, un, np.minimum(fp, un[-1])), np.inf)
+            total += np.where(fp > top, d[-1] + (fp - top) / el.k_solid, np.maximum(np.minimum(xn, ux), 0.0))
+            notes.append(f"{el.name}: loading curve to the running force maximum, then its neutral line (K_eq) "
+                         "down to the unloading curve")
         elif hasattr(el, "k") and el.kind in ("linear_spring", "deformation_tube"):
             total += f / el.k  # type: ignore[attr-defined]
             notes.append(f"{el.name}: elastic, F / k")
