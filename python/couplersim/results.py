@@ -19,7 +19,9 @@ row per sample and item, each item's samples contiguous and in time order):
 * ``energy.csv`` / ``.parquet`` — ``time_s, kinetic_kJ, couplers_kJ, car_bodies_kJ,
   friction_kJ, stored_elastic_kJ, balance_error`` (relative to the initial energy)
 * ``events.csv`` — ``time_s, kind, where``
-* ``scenario.toml`` — a copy of the input file (when the run came from one)
+* ``scenario.toml`` — the scenario text that was read and simulated, byte for byte
+  (``Scenario.source``; when the run came from one), even if the file changed since. Library
+  items are not copied: ``scenario_explicit.toml`` and ``model.json`` hold them as simulated
 * ``scenario_explicit.toml`` — the run as a self-contained explicit-form scenario (all
   components inline, SI keys, the solver options actually used): ``couplersim run`` on it
   repeats the run without the library
@@ -547,9 +549,9 @@ def _fill(
     mj = _model_json(result)
     if mj is not None:
         (folder / "model.json").write_text(mj + "\n", encoding="utf-8")
-    src = _attr(scenario, "file")
-    if src is not None and Path(src).is_file():
-        shutil.copyfile(src, folder / "scenario.toml")
+    source = _attr(scenario, "source")
+    if source is not None:  # the text that was simulated, not the file as it is now
+        (folder / "scenario.toml").write_bytes(str(source).encode("utf-8"))
     _write_summary(folder, summary)
     if not report:
         return None

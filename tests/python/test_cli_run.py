@@ -409,6 +409,32 @@ def test_a_scenario_name_that_is_a_path_is_refused(name: str, tmp_path: Path, mo
 
 
 @pytest.mark.skipif(not (REAL_SCENARIO and CONSIST.exists()), reason="needs couplersim.scenario and the test library")
+def test_folder_keeps_the_scenario_that_was_simulated(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    """scenario.toml was copied from the file after the run: a file edited during the run
+    (repro/f3: 25 km/h simulated, 15 km/h in scenario.toml and the report)."""
+    lib = json.dumps(str(CONSIST.parent.parent / "library"))
+    text = CONSIST.read_text().replace('library = ["../library"]', f"library = [{lib}]").replace("\n", "\r\n")
+    scen = tmp_path / "c.toml"
+    scen.write_bytes(text.encode())
+    real = cs.simulate
+
+    def edit_during_the_run(*a: Any, **k: Any) -> Any:
+        scen.write_bytes(scen.read_bytes().replace(b"speed_kmh = 15.0", b"speed_kmh = 25.0"))
+        return real(*a, **k)
+
+    monkeypatch.setattr(cs, "simulate", edit_during_the_run)
+    out = tmp_path / "out"
+    code, _, err = run(["run", str(scen), "--out", str(out), "--duration", "0.05", "--quiet"], capsys)
+    assert code == 0, err
+    assert b"speed_kmh = 25.0" in scen.read_bytes()
+    assert (out / "scenario.toml").read_bytes() == text.encode()  # byte for byte, CRLF kept
+    assert "speed_kmh = 15.0" in (out / "report.html").read_text()
+    s = json.loads((out / "summary.json").read_text())
+    cars = {c["name"]: c for c in s["cars"]}
+    assert cars["A3"]["final_speed_kmh"] == pytest.approx(15.0, abs=0.5)  # the run was at 15 km/h, as recorded
+
+
+@pytest.mark.skipif(not (REAL_SCENARIO and CONSIST.exists()), reason="needs couplersim.scenario and the test library")
 def test_consist_scenario_and_its_explicit_rerun(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "consist"
     code, _, err = run(["run", str(CONSIST), "--out", str(out), "--duration", "0.2", "--quiet"], capsys)

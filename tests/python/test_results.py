@@ -182,8 +182,8 @@ def test_tables_long_form(short_result: cs.Result) -> None:
 
 def test_write_results_complete_folder(tmp_path: Path, short_result: cs.Result) -> None:
     src = tmp_path / "in.toml"
-    src.write_text("name = 'demo'\n")
-    out = R.write_results(short_result, scenario(file=src), tmp_path / "a" / "b")
+    src.write_text("name = 'changed since'\n")  # scenario.toml holds the text that was read, not the file now
+    out = R.write_results(short_result, scenario(file=src, source="name = 'demo'\n"), tmp_path / "a" / "b")
     assert out == tmp_path / "a" / "b"
     names = sorted(p.name for p in out.iterdir())
     expected = [f"{t}.{x}" for t in R.TABLES for x in ("csv", "parquet")] + ["summary.json", "events.csv", "scenario.toml", "model.json"]

@@ -58,6 +58,7 @@ class Source:
 
     def __init__(self, file: Path | None, text: str | None = None, base_dir: Path | None = None) -> None:
         self.file = file
+        self.text = text
         self.lines = TomlLines(text) if text is not None else None
         self.base_dir = base_dir if base_dir is not None else (file.parent if file is not None else Path.cwd())
 
@@ -100,9 +101,10 @@ class Source:
 
 
 def parse_toml(path: Path) -> tuple[dict[str, Any], Source]:
-    """Read and parse a TOML file; syntax errors become :class:`ScenarioError` with the line."""
+    """Read and parse a TOML file; syntax errors become :class:`ScenarioError` with the line.
+    The source's ``text`` is the file's exactly (UTF-8, line ends as they are)."""
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
         raise ScenarioError(path, None, reason="the file does not exist", expected="an existing TOML file") from None
     except UnicodeDecodeError as e:

@@ -144,6 +144,8 @@ class Scenario:
     * ``warnings`` — implausible values (not errors)
     * ``library`` — the library folders searched, in order
     * ``components`` — ``"interface/element"`` -> the library item file it came from
+    * ``source`` — the scenario text exactly as read and parsed (what a results folder's
+      ``scenario.toml`` holds, whatever happens to the file later); None when not read from text
     """
 
     model: TrainModel
@@ -158,6 +160,7 @@ class Scenario:
     warnings: list[str] = field(default_factory=list)
     library: list[str] = field(default_factory=list)
     components: dict[str, str] = field(default_factory=dict)
+    source: str | None = field(default=None, repr=False)
 
     def simulate(self, **overrides: Any) -> Any:
         """``couplersim.simulate(self.model, **self.options, **overrides)``."""
@@ -277,6 +280,7 @@ def _build(doc: dict[str, Any], src: Source, extra: list[Any], reference: bool) 
         warnings=warnings,
         library=[str(f) for f in lib.folders],
         components=components,
+        source=src.text,
     )
 
 
