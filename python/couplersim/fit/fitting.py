@@ -167,7 +167,12 @@ def fit_rubber_buffer(
         lf.append(f[comp])
         info: dict[str, Any] = {"record": c.record.name, "max_deflection_mm": round(float(x[imax]) * 1e3, 3),
                                 "peak_force_kN": round(float(f[comp].max()) / 1e3, 2)}
-        if len(reb) >= 8:
+        # a record cut off before its contact ends (the force back below 1 % of its peak) has
+        # no complete rebound: neither a neutral line nor an unloading curve to take
+        ended = len(reb) > 0 and reb[-1] + 1 < len(x)
+        if not ended:
+            info["rebound"] = "the record ends before the contact does: not used for K_eq and unloading"
+        if ended and len(reb) >= 8:
             xr, fr = x[reb], f[reb]
             chord = fr[0] + (fr[-1] - fr[0]) * (xr - xr[0]) / (xr[-1] - xr[0]) if xr[-1] != xr[0] else fr
             knee = int(np.argmax(chord - fr))
@@ -198,7 +203,16 @@ def fit_rubber_buffer(
         unl, nu = local_linear(UX, UF, grid, h, min_points=4)
         has = (nu >= 3) & (grid <= UX.max() + 0.5 * h) & ~np.isnan(unl)
     else:
-        unl, has = np.zeros_like(grid), np.zeros_like(grid, dtype=bool)
+        has = np.zeros_like(grid, dtype=bool)
+    if not has[1:].any():
+        # no unloading curve can be taken (before, it defaulted to zero: the model then
+        # absorbed 67 % more than the record)
+        raise ScenarioError(
+            ", ".join(str(r.file or r.name) for r in records), "records", MISSING,
+            "a record of the rebound until the force is back near zero (below 1 % of its peak)",
+            reason="no record shows the rubber's unloading: the records end before the contact does, "
+            "so the unloading curve and K_eq cannot be fitted", subject="the rebound",
+        )
     unl[0] = 0.0
     has[0] = True
     last = int(np.nonzero(has)[0].max())
