@@ -408,6 +408,22 @@ def test_a_scenario_name_that_is_a_path_is_refused(name: str, tmp_path: Path, mo
     assert sorted(os.listdir(tmp_path)) == ["s.toml", "victim", "work"] and list(work.iterdir()) == []
 
 
+@pytest.mark.skipif(not REAL_SCENARIO, reason="needs couplersim.scenario")
+def test_contradictory_solver_options_fail_validate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """h_min above the default h_max passed validate, then the run failed at t = 0.054 s with
+    'the step size fell ... below the minimum' (repro/f8)."""
+    scen = tmp_path / "s.toml"
+    text = GOOD.read_text().replace("[solver]\n", "[solver]\nh_min_s = 1.0\n")
+    assert text != GOOD.read_text()
+    scen.write_text(text)
+    line = text.splitlines().index("h_min_s = 1.0") + 1
+    for argv in (["validate", str(scen)], ["run", str(scen), "--out", str(tmp_path / "out"), "--quiet"]):
+        code, out, err = run(argv, capsys)
+        assert code == 2 and "ok:" not in out
+        assert f"{scen}, line {line}: solver.h_min_s = 1.0: the smallest step is above the largest" in err
+    assert sorted(os.listdir(tmp_path)) == ["s.toml"]
+
+
 @pytest.mark.skipif(not (REAL_SCENARIO and CONSIST.exists()), reason="needs couplersim.scenario and the test library")
 def test_folder_keeps_the_scenario_that_was_simulated(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     """scenario.toml was copied from the file after the run: a file edited during the run

@@ -348,11 +348,38 @@ def _solver_options(src: Source, table: Any, warnings: list[str]) -> dict[str, A
             k = vals["_keys"]["output_dt"]
             raise src.error(("solver", k), table[k], "either output_dt or output_every_step = true", reason="both are given")
         opts["output_dt"] = None
+    _check_solver_options(src, table, vals["_keys"], opts)
     t_end = opts.get("t_end")
     if t_end is not None and t_end > MAX_DURATION_S:
         k = vals["_keys"]["duration"]
         warnings.append(f"{src.where(('solver', k))} = {table[k]}: implausible duration {t_end:g} s (above {MAX_DURATION_S:g} s)")
     return opts
+
+
+def _check_solver_options(src: Source, table: dict[str, Any], keys: dict[str, str], opts: dict[str, Any]) -> None:
+    """Refuse solver options that contradict each other (taking simulate's defaults for those
+    not given), which the core would accept and then fail on, or silently ignore."""
+    from ..simulation import solver_options
+
+    o = solver_options(**opts)
+    given = {f: keys[f] for f in keys if f in SOLVER_OPTION}
+
+    def value(f: str) -> str:
+        return f"{given[f]} = {table[given[f]]}" if f in given else f"{f} {o[SOLVER_OPTION[f]]:g} s (the default)"
+
+    def refuse(f: str, expected: str, reason: str) -> None:
+        raise src.error(("solver", given[f]), table[given[f]], expected, reason=reason)
+
+    if "rtol" in given and o["rtol"] >= 1.0:
+        refuse("rtol", "a relative tolerance below 1 (e.g. 1e-6)", "a tolerance of 100 % or more controls nothing")
+    if o["h_min"] > o["h_max"]:
+        f = "h_min" if "h_min" in given else "h_max"
+        refuse(f, "h_min at most h_max", f"the smallest step is above the largest ({value('h_min')}, {value('h_max')})")
+    if "h_init" in given and not o["h_min"] <= o["h_init"] <= o["h_max"]:
+        refuse("h_init", "a first step between h_min and h_max", f"it is outside [{o['h_min']:g} s, {o['h_max']:g} s] ({value('h_min')}, {value('h_max')})")
+    if o["output_dt"] is not None and o["output_dt"] > o["t_end"]:
+        f = "output_dt" if "output_dt" in given else "duration"
+        refuse(f, "an output interval at most the duration", f"the output interval is longer than the run ({value('output_dt')}, {value('duration')})")
 
 
 def _members(node: Node) -> list[Node]:
