@@ -204,3 +204,22 @@ def test_signs_are_judged_after_the_zero_offset(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match="displacement_sign = -1") as e:
         F.read_record(rev)
     assert "mostly negative relative to its reading before the impact" in str(e.value) and e.value.key == "displacement_mm"
+
+
+@pytest.mark.parametrize("fs", [40e3, 200e3, 48e3])
+def test_write_record_keeps_the_time_base(tmp_path: Path, fs: float) -> None:
+    # review: times were written with 5 decimals: 25 us intervals read back as 20 and 30 us,
+    # a 200 kHz record not at all
+    t = np.arange(-0.002, 0.01, 1 / fs)
+    x = np.clip(t, 0.0, None)
+    p = F.write_record(tmp_path / "r.csv", t, 1e6 * x, x, None, 100.0, 1.0)  # 50 J: the work to 10 mm
+    r = F.read_record(p)
+    assert np.allclose(np.diff(r.time), 1 / fs, rtol=2e-3, atol=0) and not r.warnings
+
+
+def test_write_record_keeps_five_decimals_where_they_suffice(tmp_path: Path) -> None:
+    # the shipped records (1 to 10 kHz) are written as before
+    t = np.arange(-0.002, 0.01, 1e-4)
+    x = np.clip(t, 0.0, None)
+    p = F.write_record(tmp_path / "r.csv", t, 1e6 * x, x, None, 100.0, 1.0)
+    assert p.read_text().splitlines()[-1].startswith("0.00990,")

@@ -305,8 +305,13 @@ def write_record(path: str | os.PathLike[str], time: np.ndarray, force: np.ndarr
         lines.append(f"# {k} = {_inline(val)}")
     cols = ["time_s", "force_kN", "displacement_mm"] + (["speed_kmh"] if speed is not None else [])
     lines.append(",".join(cols))
+    # the fewest decimals (at least 5) that keep every time within 0.1 % of the sampling
+    # interval (5 decimals turned 25 us intervals into 20 and 30 us)
+    t = np.asarray(time, dtype=float)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    nd = next((d for d in range(5, 13) if float(np.max(np.abs(np.round(t, d) - t))) <= 1e-3 * dt), 15)
     for i in range(len(time)):
-        row = [f"{time[i]:.5f}", f"{force[i] / 1e3:.2f}", f"{displacement[i] * 1e3:.3f}"]
+        row = [f"{time[i]:.{nd}f}", f"{force[i] / 1e3:.2f}", f"{displacement[i] * 1e3:.3f}"]
         if speed is not None:
             row.append(f"{speed[i] * 3.6:.3f}")
         lines.append(",".join(row))
