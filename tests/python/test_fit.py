@@ -76,8 +76,9 @@ def test_impact_is_found_whatever_the_noise(tmp_path: Path) -> None:
 def test_a_filter_that_cannot_act_is_an_error(cutoff: float) -> None:
     # a 1 kHz record cannot be low-passed at or above 500 Hz: an error, not a silent no-op
     rec = F.read_record(RECORDS / "hydraulic_buffer" / "hydraulic_buffer_2.0kmh.csv")
-    with pytest.raises(ScenarioError, match="cutoff"):
+    with pytest.raises(ScenarioError, match="cutoff") as e:
         F.condition(rec, cutoff)
+    assert ("Nyquist" in str(e.value)) == (cutoff >= 500.0)
 
 
 def test_paper_tests_are_recorded() -> None:

@@ -14,7 +14,7 @@ from couplersim.fit import synth
 from couplersim.fit.fitting import _series_deflection
 from couplersim.fit.rig import rig_model
 from couplersim.model import DeformationTube, Series
-from couplersim.scenario import Library
+from couplersim.scenario import Library, ScenarioError
 from couplersim.simulation import simulate
 
 V = 14.7 / 3.6
@@ -55,3 +55,10 @@ def test_tube_through_rubber_recovers_the_plastic_stroke(rubber, tmp_path: Path)
     f = F.fit("deformation_tube", F.read_records([p]), series=[rubber])
     assert abs(f.element.plateau_stroke[-1] - plastic_true) < 1.0e-3
     assert F.validate_fit(f).worst()["rms_force_share"] < 0.05
+
+
+def test_a_design_length_inside_the_tested_stroke_is_refused(rubber) -> None:  # type: ignore[no-untyped-def]
+    recs = F.read_records([Path(__file__).resolve().parents[2] / "library" / "rig_records" / "intermediate_coupler"])
+    with pytest.raises(ScenarioError, match="shorter than the records' plastic stroke") as e:
+        F.fit("deformation_tube", recs, series=[rubber], length=0.1)
+    assert e.value.key == "length" and "180." in str(e.value)

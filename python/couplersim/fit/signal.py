@@ -128,7 +128,8 @@ def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, spl
     if cutoff_hz is not None and not (cutoff_hz == 0 or 0 < cutoff_hz < 0.5 * fs):
         raise ScenarioError(
             rec.file, "cutoff_hz", cutoff_hz, f"0 (no filter) or a cutoff below half the sampling rate ({0.5 * fs:g} Hz)",
-            reason="a low-pass filter cannot act at or above the Nyquist frequency", subject="the filter cutoff",
+            reason="a low-pass filter cannot act at or above the Nyquist frequency" if cutoff_hz >= 0.5 * fs
+            else "a cutoff is a positive frequency", subject="the filter cutoff",
         )
     f0 = rec.force.astype(float)
     x0 = rec.displacement.astype(float)
