@@ -100,7 +100,8 @@ def _diff(v: Any, ref: Any) -> tuple[float | None, float | None]:
 
 def comparison_data(runs: Sequence[RunData]) -> dict[str, Any]:
     """The comparison's numbers: per run its figures and the differences from the first run;
-    per shared interface its peak force and energy in every run."""
+    per shared interface its peak force, stroke and energy in every run (``runs``, in the order
+    of the runs, each with its ``label``: a label cannot clash with a key)."""
     figs = [run_figures(d) for d in runs]
     ref = figs[0]
     out_runs = []
@@ -110,10 +111,10 @@ def comparison_data(runs: Sequence[RunData]) -> dict[str, Any]:
     shared = [n for n in runs[0].interface_names if all(n in r.interface_names for r in runs[1:])]
     per_iface = []
     for n in shared:
-        row: dict[str, Any] = {"interface": n}
+        row: dict[str, Any] = {"interface": n, "runs": []}
         for d in runs:
             i = next(i for i in d.summary["interfaces"] if i["name"] == n)
-            row[d.label] = {"peak_force_kN": i["peak_force_kN"], "max_stroke_mm": i["max_stroke_mm"], "energy_kJ": i["energy_kJ"]}
+            row["runs"].append({"label": d.label, "peak_force_kN": i["peak_force_kN"], "max_stroke_mm": i["max_stroke_mm"], "energy_kJ": i["energy_kJ"]})
         per_iface.append(row)
     return {"reference": runs[0].label, "runs": out_runs, "interfaces": per_iface}
 
@@ -257,8 +258,7 @@ def tables(cmp: dict[str, Any]) -> list[Table]:
     irows = []
     for i in cmp["interfaces"]:
         row = [i["interface"]]
-        for lab in labels:
-            x = i[lab]
+        for x in i["runs"]:
             row.append(f"{x['peak_force_kN']:.0f} kN / {x['max_stroke_mm']:.0f} mm / {x['energy_kJ']:.1f} kJ")
         irows.append(row)
     t2 = Table("interfaces", "Shared interfaces: peak force / largest stroke / energy absorbed", ["interface"] + labels, irows, [None] * (len(labels) + 1))

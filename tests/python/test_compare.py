@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -75,3 +76,23 @@ def test_compare_never_replaces_its_inputs_or_other_folders(folders: list[Path],
         assert cli.main(["compare", str(folders[0]), str(folders[1]), "--out", str(out), "--force"]) == 2
         assert "is not a comparison folder (it holds no comparison.json)" in capsys.readouterr().err
     assert os.listdir(mine) == ["notes.txt"] and (folders[2] / "summary.json").is_file() and not (folders[2] / "comparison.json").exists()
+
+
+def test_a_run_folder_named_interface_keeps_its_own_figures(folders: list[Path], tmp_path: Path) -> None:
+    """The per-interface rows held the runs under their labels next to the key "interface": a
+    run folder named `interface` overwrote the interface's name (repro/f6)."""
+    run = tmp_path / "interface"
+    shutil.copytree(folders[2], run)
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", str(folders[0]), str(run), "--out", str(out)]) == 0
+    c = json.loads((out / "comparison.json").read_text())
+    sums = [json.loads((f / "summary.json").read_text()) for f in (folders[0], run)]
+    [row] = c["interfaces"]
+    assert row["interface"] == "mass-wall"
+    assert [r["label"] for r in row["runs"]] == [folders[0].name, "interface"]
+    for r, s in zip(row["runs"], sums):
+        [i] = s["interfaces"]
+        assert (r["peak_force_kN"], r["max_stroke_mm"], r["energy_kJ"]) == (i["peak_force_kN"], i["max_stroke_mm"], i["energy_kJ"])
+    t = html_tables((out / "comparison.html").read_text())
+    assert t["interfaces"][0] == ["interface", folders[0].name, "interface"]
+    assert t["interfaces"][1][0] == "mass-wall" and t["interfaces"][1][2].startswith(f"{sums[1]['interfaces'][0]['peak_force_kN']:.0f} kN")
