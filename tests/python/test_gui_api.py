@@ -508,3 +508,112 @@ def test_cli_gui_refuses_remote_and_busy_port(tmp_path: Path, capsys: pytest.Cap
         port = s.getsockname()[1]
         assert main(["gui", "--port", str(port), "--no-browser", "--workdir", str(tmp_path)]) == 2
         assert "choose another --port" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- found in review
+
+
+def test_changes_from_another_sites_page_are_refused(client: TestClient) -> None:
+    # a plain form on any web page can post multipart data without a CORS preflight: it
+    # fitted rig records into the user library under the reference buffer's name (200)
+    records = sorted((ROOT / "library" / "rig_records" / "rubber_buffer").glob("*.csv"))[:3]
+    files = [("files", (p.name, p.read_bytes(), "text/csv")) for p in records]
+    for headers in ({"Origin": "http://evil.example"}, {"Sec-Fetch-Site": "cross-site"}, {"Origin": "null"}, {"Origin": "http://127.0.0.1:9999"}):
+        r = client.post("/api/library/fit", data={"kind": "rubber_buffer", "name": "rubber_buffer"}, files=files, headers=headers)
+        assert r.status_code == 403 and "another site" in detail(r)["message"], (headers, r.text)
+        r = client.post("/api/runs", content=json.dumps({"toml": (ROOT / RIG).read_text()}), headers=headers)
+        assert r.status_code == 403, headers
+    assert client.get("/api/library/rubber_buffer").json()["source"] == "reference" and client.get("/api/runs").json() == []
+    # the page itself (same origin), and scripts (no Origin), are served; reading is never refused
+    assert client.post("/api/scenario/validate", json={"toml": (ROOT / RIG).read_text()}, headers={"Origin": "http://127.0.0.1", "Sec-Fetch-Site": "same-origin"}).status_code == 200
+    assert client.post("/api/scenario/validate", json={"toml": (ROOT / RIG).read_text()}).status_code == 200
+    assert client.get("/api/library", headers={"Origin": "http://evil.example"}).status_code == 200
+
+
+def test_a_value_that_is_not_finite_is_a_422_naming_the_key(client: TestClient) -> None:
+    # (the error's value was NaN, which the JSON encoder refused: a 500)
+    text = (ROOT / RIG).read_text().replace("speed_kmh = 10.0", "speed_kmh = nan")
+    assert "speed_kmh = nan" in text
+    for path in ("/api/scenario/validate", "/api/runs"):
+        r = client.post(path, json={"toml": text})
+        assert r.status_code == 422 and detail(r)["error"]["key"] == "collision.speed_kmh" and "not finite" in detail(r)["message"], r.text
+
+
+def test_a_toml_run_is_what_its_scenario_file_runs(client: TestClient) -> None:
+    # an edited tube in the user library: a run given as TOML text (the explicit editor's way)
+    # used it, while its scenario.toml, read by `couplersim run`, did not (1000 vs 867 kN)
+    tube = client.get("/api/library/intermediate_tube").json()
+    body = {"kind": tube["kind"], "params": dict(tube["params"], trigger_force_kN=1000.0), "table": tube["table"], "base": "intermediate_tube"}
+    assert client.put("/api/library/intermediate_tube", json=body).status_code == 200
+    rid = client.post("/api/runs", json={"toml": (ROOT / RIG).read_text()}).json()["id"]
+    assert wait(client, rid)["state"] == "done"
+    folder = client.app.state.workdir / "runs" / rid
+    gui_peak = json.loads((folder / "results" / "summary.json").read_text())["interfaces"][0]["peak_force_kN"]
+    sc = load(folder / "scenario.toml")
+    import couplersim
+
+    cli_peak = couplersim.simulate(sc.model, **sc.options).summary["interfaces"][0]["peak_force_n"] / 1e3
+    assert gui_peak == pytest.approx(1000.0, rel=1e-6) and cli_peak == pytest.approx(gui_peak, rel=1e-9)
+
+
+def test_a_queued_run_simulates_the_library_it_was_checked_with(client: TestClient) -> None:
+    long = heavy_doc(client, duration=5.0)
+    long["solver"]["dt_ms"] = 0.01
+    r1 = client.post("/api/runs", json={"doc": long}).json()["id"]
+    rid = client.post("/api/runs", json={"toml": (ROOT / RIG).read_text()}).json()["id"]
+    assert client.get(f"/api/runs/{rid}").json()["state"] == "queued"
+    # the tube is edited while the run waits (it ran with the edit: 1000 kN instead of 867)
+    tube = client.get("/api/library/intermediate_tube").json()
+    body = {"kind": tube["kind"], "params": dict(tube["params"], trigger_force_kN=1000.0), "table": tube["table"], "base": "intermediate_tube"}
+    assert client.put("/api/library/intermediate_tube", json=body).status_code == 200
+    client.post(f"/api/runs/{r1}/cancel")
+    assert wait(client, rid)["state"] == "done"
+    s = json.loads((client.app.state.workdir / "runs" / rid / "results" / "summary.json").read_text())
+    assert s["interfaces"][0]["peak_force_kN"] == pytest.approx(867.0, rel=1e-6)
+
+
+def test_saves_do_not_replace_another_item_or_scenario_unasked(client: TestClient) -> None:
+    tube = client.get("/api/library/intermediate_tube").json()
+    mine = {"kind": tube["kind"], "params": tube["params"], "table": tube["table"], "base": "intermediate_tube", "description": "my tuned tube"}
+    assert client.put("/api/library/my_tube", json=mine).status_code == 200
+    rub = client.get("/api/library/rubber_buffer").json()
+    other = {"kind": rub["kind"], "params": rub["params"], "table": rub["table"], "base": "rubber_buffer"}
+    r = client.put("/api/library/my_tube", json=other)
+    assert r.status_code == 409 and detail(r)["exists"] and client.get("/api/library/my_tube").json()["kind"] == "deformation_tube"
+    # re-saving the item edited is no question; replacing another one is, when asked for
+    assert client.put("/api/library/my_tube", json=dict(mine, base="my_tube")).status_code == 200
+    assert client.put("/api/library/my_tube?overwrite=true", json=other).json()["kind"] == "rubber_buffer"
+    doc = heavy_doc(client)
+    assert client.put("/api/scenarios/case", json={"doc": doc}).status_code == 200
+    r = client.put("/api/scenarios/case", json={"doc": heavy_doc(client, speed=15.0)})
+    assert r.status_code == 409 and detail(r)["exists"]
+    assert load(client.app.state.workdir / "scenarios" / "case.toml").collision["speed_kmh"] == 20.0
+    assert client.put("/api/scenarios/case?overwrite=true", json={"doc": heavy_doc(client, speed=15.0)}).status_code == 200
+    assert load(client.app.state.workdir / "scenarios" / "case.toml").collision["speed_kmh"] == 15.0
+
+
+def test_a_malformed_table_is_a_422_that_leaves_nothing_behind(client: TestClient) -> None:
+    rub = client.get("/api/library/rubber_buffer").json()
+    cols = rub["table"]["columns"]
+    lib = client.app.state.workdir / "library"
+    for rows, where in (([1, 2, 3], "row 1"), ([[0, 0, 0], [10, float("nan"), 5]], "row 2, column"), ([[0, 0]], "row 1")):
+        body = json.dumps({"kind": "rubber_buffer", "params": rub["params"], "table": {"columns": cols, "rows": rows}})
+        for method, path in (("POST", "/api/library/x/check"), ("PUT", "/api/library/x")):
+            r = client.request(method, path, content=body, headers={"content-type": "application/json"})
+            assert r.status_code == 422 and where in detail(r)["message"], r.text
+    assert list(lib.iterdir()) == []
+
+
+def test_a_saved_scenario_with_a_relative_library_reopens(client: TestClient) -> None:
+    # validated against the workspace, the folder was then looked for beside the saved file
+    work = client.app.state.workdir
+    (work / "mylib").mkdir()
+    ref = reference_library_path()
+    (work / "mylib" / "my_tube.toml").write_text((ref / "intermediate_tube.toml").read_text())
+    (work / "mylib" / "tube_plateau.csv").write_text((ref / "tube_plateau.csv").read_text())
+    text = (ROOT / RIG).read_text().replace("[collision]", 'library = ["mylib"]\n\n[collision]', 1).replace('rig = "intermediate_coupler"', 'rig = "my_tube"')
+    assert 'rig = "my_tube"' in text
+    assert client.put("/api/scenarios/rel", json={"toml": text}).status_code == 200
+    r = client.get("/api/scenarios/rel").json()
+    assert r["error"] is None and r["doc"]["library"] == [str((work / "mylib").resolve())]
+    assert load(work / "scenarios" / "rel.toml").collision["rig"] == "my_tube"

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import io
+import math
 import os
 import re
 import shutil
@@ -91,6 +92,21 @@ def parse_csv_text(text: str) -> dict[str, Any]:
     if columns is None:
         raise BadRequest(422, "the CSV has no header row: expected a header naming the columns with units, e.g. deflection_mm,loading_kN,unloading_kN")
     return {"columns": columns, "rows": rows, "notes": notes}
+
+
+def _check_table(table: dict[str, Any]) -> None:
+    """A curve table of the editor: a list of column names and rows of as many finite
+    numbers (422 naming the row and column otherwise)."""
+    cols, rows = table.get("columns"), table.get("rows")
+    if not (isinstance(cols, list) and isinstance(rows, list)):
+        raise BadRequest(422, "table: expected {\"columns\": [names], \"rows\": [[numbers], ...]}")
+    for i, r in enumerate(rows):
+        if not (isinstance(r, list) and len(r) == len(cols)):
+            raise BadRequest(422, f"table row {i + 1}: expected a list of {len(cols)} numbers ({', '.join(map(str, cols))}), got {r!r}",
+                             table_row=i)
+        for j, v in enumerate(r):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise BadRequest(422, f"table row {i + 1}, column {cols[j]}: {v!r} is not a finite number", table_row=i, table_column=j)
 
 
 def _cell(v: Any) -> str:
@@ -324,8 +340,14 @@ class LibraryStore:
             raise BadRequest(422, f"kind = {kind!r}: unknown component kind", key="kind",
                              names=list(ELEMENT_ITEM_KINDS + ("assembly", "car", "friction")))
         doc, table = self._item_doc(name, str(kind), body, base)
+        if table is not None:
+            _check_table(table)
         tmp = Path(tempfile.mkdtemp(prefix=".check-", dir=self.user_dir))
-        self._write(tmp, name, doc, table)
+        try:
+            self._write(tmp, name, doc, table)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
         return doc, table, tmp
 
     def _check_staged(self, tmp: Path, name: str, doc: dict[str, Any], table: dict[str, Any] | None) -> dict[str, Any]:
@@ -352,9 +374,14 @@ class LibraryStore:
             raise BadRequest(422, d["message"], error=d) from None
         return {"ok": True, "plot": plot}
 
-    def save(self, name: str, body: dict[str, Any], *, base_name: str | None = None) -> dict[str, Any]:
-        """Check, then write ``name`` into the user library (TOML + CSV), atomically."""
+    def save(self, name: str, body: dict[str, Any], *, base_name: str | None = None, overwrite: bool = False) -> dict[str, Any]:
+        """Check, then write ``name`` into the user library (TOML + CSV), atomically. A user
+        item of that name is replaced only when it is the one edited (``base_name`` is
+        ``name``) or with ``overwrite`` (else 409)."""
         with self._lock:
+            if (self.user_dir / f"{name}.toml").is_file() and (base_name or name) != name and not overwrite:
+                raise BadRequest(409, f"the user library already has an item '{name}'; save with overwrite to replace it, or choose another name",
+                                 exists=True)
             doc, table, tmp = self._stage(name, body, base_name)
             try:
                 self._check_staged(tmp, name, doc, table)

@@ -6,6 +6,7 @@ page reload or a server restart keeps them."""
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import json
 import queue
@@ -108,6 +109,9 @@ class RunStore:
             d = self.dir / rid
             d.mkdir()
             (d / "scenario.toml").write_text(toml_text, encoding="utf-8")
+            # the model as validated now: a queued run must not pick up library edits made
+            # before it starts
+            (d / "submitted_model.json").write_text(scenario.model.to_json(), encoding="utf-8")
             opts = dict(getattr(scenario, "options", None) or {})
             opts.update(options or {})
             st = {
@@ -207,6 +211,9 @@ class RunStore:
         t0 = time.monotonic()
         text = (d / "scenario.toml").read_text(encoding="utf-8")
         sc = loads(text, file=d / "scenario.toml", base_dir=self.dir.parent, library=[self.library_dir])
+        submitted = d / "submitted_model.json"
+        if submitted.is_file():
+            sc = dataclasses.replace(sc, model=couplersim.TrainModel.from_json(submitted.read_text(encoding="utf-8")))
         opts = dict(sc.options)
         with self._lock:
             opts.update({k: v for k, v in self._status[rid].get("options", {}).items() if k in ("solver", "t_end", "dt", "output_dt", "rtol", "atol")})

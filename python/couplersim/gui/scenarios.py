@@ -120,7 +120,7 @@ def error_detail(e: ScenarioError, *, scenario_file: str | None = None) -> dict[
 
 def _jsonable(v: Any) -> Any:
     try:
-        json.dumps(v)
+        json.dumps(v, allow_nan=False)  # (NaN and inf are no JSON: shown as text)
         return v
     except (TypeError, ValueError):
         return repr(v)

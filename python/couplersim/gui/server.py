@@ -11,6 +11,7 @@ import re
 import threading
 from pathlib import Path
 from typing import Any, Literal
+from urllib.parse import urlsplit
 
 from fastapi import FastAPI, File, Form, Query, Request, UploadFile
 from fastapi.exceptions import RequestValidationError
@@ -134,6 +135,33 @@ class BodyLimit:
         await send({"type": "http.response.body", "body": body})
 
 
+class SameOrigin:
+    """Refuse with 403 a request that changes something (any method but GET, HEAD and
+    OPTIONS) sent by a page of another site: a browser names the page's origin in ``Origin``
+    (and says ``Sec-Fetch-Site: cross-site``), and a plain HTML form on any web page could
+    otherwise post rig records into the user library or queue runs without a CORS preflight.
+    Requests without these headers (scripts, curl) are not from a browser page and pass."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] == "http" and scope["method"] not in ("GET", "HEAD", "OPTIONS"):
+            headers = dict(scope.get("headers") or [])
+            origin = headers.get(b"origin", b"").decode("latin-1")
+            host = headers.get(b"host", b"").decode("latin-1")
+            site = headers.get(b"sec-fetch-site", b"").decode("latin-1")
+            foreign = site in ("cross-site", "same-site") or origin == "null" or (origin != "" and urlsplit(origin).netloc != host)
+            if foreign:
+                body = json.dumps({"detail": {"message": f"refused: a {scope['method']} request from another site's page (Origin {origin or '-'}, "
+                                              f"Sec-Fetch-Site {site or '-'}); the GUI accepts changes only from its own page"}}).encode()
+                await send({"type": "http.response.start", "status": 403,
+                            "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+                await send({"type": "http.response.body", "body": body})
+                return
+        await self.app(scope, receive, send)
+
+
 # --------------------------------------------------------------------------- the app
 
 
@@ -172,6 +200,7 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
     app.state.library = lib_store
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=allowed_hosts or ["127.0.0.1", "localhost", "::1", "[::1]"])
     app.add_middleware(BodyLimit, limit=max_upload)
+    app.add_middleware(SameOrigin)
 
     @app.exception_handler(BadRequest)
     async def _bad(request: Request, exc: BadRequest) -> JSONResponse:
@@ -187,14 +216,33 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
         return JSONResponse(status_code=422, content={"detail": {"message": "invalid request: " + "; ".join(parts),
                                                                  "errors": json.loads(json.dumps(errs, default=str))}})
 
+    def libraries_as_validated(doc: dict[str, Any]) -> dict[str, Any]:
+        """``doc`` naming the library folders as they are checked here: the user library first
+        (when it holds items), relative folders made absolute (they are relative to the
+        workspace here, to the file's own folder for `couplersim run`)."""
+        doc = with_user_library(doc, lib_store.user_dir)
+        if isinstance(doc.get("library"), list):
+            doc = dict(doc, library=[str((work / f).resolve()) if isinstance(f, str) else f for f in doc["library"]])
+        return doc
+
     def scenario_text(body: ScenarioBody) -> tuple[str, dict[str, Any] | None]:
         if (body.doc is None) == (body.toml is None):
             raise BadRequest(400, "give the scenario as 'doc' (a JSON object) or as 'toml' (text), one of the two")
         if body.doc is not None:
-            doc = with_user_library(body.doc, lib_store.user_dir)
+            doc = libraries_as_validated(body.doc)
             return to_toml(doc), doc
-        from_toml(body.toml or "")  # syntax check: 400 with the line
-        return body.toml or "", None
+        text = body.toml or ""
+        doc = from_toml(text)  # syntax check: 400 with the line
+        # the file names the library folders as checked here, as a form document's does (what
+        # validates and runs here is then what `couplersim run` reads from the saved file or
+        # the run's scenario.toml)
+        wanted = libraries_as_validated(doc)
+        if wanted.get("library") != doc.get("library"):
+            if "library" in doc:
+                text = to_toml(wanted)
+            else:
+                text = f"library = {json.dumps(wanted['library'])}  # the GUI's user library (added by couplersim gui)\n" + text
+        return text, None
 
     def checked(body: ScenarioBody) -> tuple[str, Any]:
         text, _ = scenario_text(body)
@@ -286,8 +334,10 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
         return scen_dir / f"{name}.toml"
 
     @app.put("/api/scenarios/{name}", tags=["scenarios"], summary="Save a scenario into the workspace (checked first)")
-    def save_scenario(name: str, body: ScenarioBody) -> dict[str, Any]:
+    def save_scenario(name: str, body: ScenarioBody, overwrite: bool = Query(False, description="replace a saved scenario of that name")) -> dict[str, Any]:
         p = _saved_path(name)
+        if p.exists() and not overwrite:
+            raise BadRequest(409, f"a saved scenario '{name}' exists; save with overwrite to replace it, or choose another name", exists=True)
         text, sc = checked(body)
         tmp = p.with_name(f".{p.name}.tmp")
         tmp.write_text(text, encoding="utf-8")
@@ -325,8 +375,9 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
         return lib_store.check(name, body.model_dump(exclude_none=True), base_name=body.base)
 
     @app.put("/api/library/{name}", tags=["library"], summary="Save a component into the user library (checked first)")
-    def library_save(name: str, body: ItemBody) -> dict[str, Any]:
-        return lib_store.save(name, body.model_dump(exclude_none=True), base_name=body.base)
+    def library_save(name: str, body: ItemBody,
+                     overwrite: bool = Query(False, description="replace a user item of that name other than the one edited (body.base)")) -> dict[str, Any]:
+        return lib_store.save(name, body.model_dump(exclude_none=True), base_name=body.base, overwrite=overwrite)
 
     @app.delete("/api/library/{name}", tags=["library"], summary="Delete a user-library component (the reference library is read-only)")
     def library_delete(name: str) -> dict[str, Any]:

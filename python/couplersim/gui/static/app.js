@@ -35,6 +35,16 @@ async function api(method, path, body, { form } = {}) {
   return data;
 }
 
+// A save the server refuses because the name is taken (409, exists) is asked about, then
+// repeated with overwrite; null when the user keeps the existing one.
+async function saveAsking(path, body, what) {
+  try { return await api("PUT", path, body); } catch (e) {
+    if (e.status !== 409 || !(e.detail && e.detail.exists)) throw e;
+    if (!confirm(`${what} exists. Replace it?`)) return null;
+    return await api("PUT", path + "?overwrite=true", body);
+  }
+}
+
 function toast(msg, ms = 4000) {
   const t = $("#toast");
   t.textContent = msg;
@@ -197,7 +207,12 @@ function movingTrain() {
   return m || ((S.doc.trains || [])[0] || {}).name;
 }
 function carType(entry) { return typeof entry === "string" ? entry : (entry && entry.type) || ""; }
-function carMass(entry) { return (entry && typeof entry === "object" && entry.mass_t !== undefined) ? entry.mass_t : ""; }
+// a car's own mass, t, from either unit the files accept (mass_t or mass_kg)
+function carMass(entry) {
+  if (!(entry && typeof entry === "object")) return "";
+  if (entry.mass_t !== undefined) return entry.mass_t;
+  return typeof entry.mass_kg === "number" ? entry.mass_kg / 1000 : "";
+}
 function typeMass(type) {
   const t = (S.options.car_types || []).find(c => c.name === type);
   return t ? t.mass_t : null;
@@ -259,7 +274,7 @@ function onFormInput(ev) {
     const mass = t === "carmass" ? inputValue(input) : (carMass(entry) === "" ? undefined : carMass(entry));
     let v;
     if (mass === undefined) v = type || {};
-    else { v = {}; if (type) v.type = type; v.mass_t = mass; }
+    else { v = {}; if (type) v.type = type; v.mass_t = mass; }  // (a mass_kg given becomes mass_t)
     setPath(S.doc, carKey, v);
     if (t === "cartype") renderTrains();
   } else if (t === "coupler_at") {
@@ -361,7 +376,8 @@ $("#toggle-toml").addEventListener("click", () => {
 $("#save-btn").addEventListener("click", async () => {
   const name = $("#save-name").value.trim();
   try {
-    const r = await api("PUT", "/api/scenarios/" + encodeURIComponent(name), scenarioBody());
+    const r = await saveAsking("/api/scenarios/" + encodeURIComponent(name), scenarioBody(), `A saved scenario '${name}'`);
+    if (!r) return;
     toast(`saved ${r.file}`);
     await loadSaved();
   } catch (e) { showValidation(e.detail && e.detail.error ? e.detail : null, null); if (!(e.detail && e.detail.error)) banner(e.message); }
@@ -680,7 +696,7 @@ function plotRawTable() {
 async function saveItem() {
   const name = $("#item-save-name").value.trim();
   try {
-    await api("PUT", "/api/library/" + encodeURIComponent(name), itemBody());
+    if (!(await saveAsking("/api/library/" + encodeURIComponent(name), itemBody(), `The user-library item '${name}'`))) return;
     toast(`saved '${name}' into the user library`);
     await loadOptions();
     await loadLibrary(name);
