@@ -16,6 +16,7 @@ train. In an :class:`Interface`, ``rear`` is the car behind (lower track coordin
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, Literal, TypeAlias, Union
@@ -404,6 +405,19 @@ class Interface:
         )
 
 
+def _first_non_finite(v: Any, path: str = "") -> tuple[str, float]:
+    """The path (as the core writes it, ``cars[0].mass``) and value of the first float in
+    ``v`` that is not finite; ("", nan) if none."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return path, v
+    items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
+    for k, x in items:
+        p, y = _first_non_finite(x, f"{path}[{k}]" if isinstance(k, int) else f"{path}.{k}" if path else str(k))
+        if p:
+            return p, y
+    return "", math.nan
+
+
 @dataclass
 class TrainModel:
     """A complete model: cars, the interfaces between them and the named friction curves."""
@@ -431,7 +445,12 @@ class TrainModel:
         }
 
     def to_json(self, indent: int | None = None) -> str:
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=True)
+        d = self.to_dict()
+        try:
+            return json.dumps(d, indent=indent, allow_nan=False)
+        except ValueError:  # NaN or inf: JSON has neither, and the core would not say where
+            path, v = _first_non_finite(d)
+            raise model_error(path, f"must be a finite number, got {v}") from None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> TrainModel:

@@ -106,6 +106,26 @@ def test_from_dict_unknown_kind_names_path() -> None:
     assert "rubber_buffer" in str(ei.value)
 
 
+def test_a_value_that_is_not_finite_names_its_path() -> None:
+    # JSON has no NaN: the core's reader said only "expected value at line 1 column 75"
+    m = cs.three_car_example()
+    m.cars[0].mass = float("nan")
+    with pytest.raises(cs.ModelError) as ei:
+        cs.simulate(m, t_end=0.1)
+    assert ei.value.path == "cars[0].mass" and "finite" in str(ei.value) and "nan" in str(ei.value)
+    m = cs.three_car_example()
+    m.interfaces[1].assembly.members[0].k_eq = float("inf")
+    with pytest.raises(cs.ModelError) as ei:
+        m.validate()
+    assert ei.value.path == "interfaces[1].assembly.series[0].element.model.k_eq" and "inf" in str(ei.value)
+    # a finite speed whose energy is not: the run failed later, in a series solve
+    m = cs.three_car_example()
+    m.cars[0].velocity = 1e300
+    with pytest.raises(cs.ModelError) as ei:
+        m.validate()
+    assert ei.value.path == "cars[0].velocity" and "kinetic energy" in str(ei.value)
+
+
 def test_units() -> None:
     assert 60 * u.tonne == 60_000
     assert abs(36 * u.kmh - 10.0) < 1e-12

@@ -240,6 +240,11 @@ impl Model {
             if !c.velocity.is_finite() {
                 return Err(SimError::invalid(format!("{path}.velocity"), "must be finite"));
             }
+            // (a finite speed can still give an energy that is not: the run would fail later,
+            // in a series solve, with a message that does not point here)
+            if !(0.5 * c.mass * c.velocity * c.velocity).is_finite() {
+                return Err(SimError::invalid(format!("{path}.velocity"), format!("the kinetic energy ½·m·v² of {} kg at {} m/s is not finite", c.mass, c.velocity)));
+            }
             let fr = match (&c.friction, c.braked) {
                 (Some(name), true) => Some(*fric_index.get(name).ok_or_else(|| {
                     let hint = close_matches(name, spec.friction.keys().map(|s| s.as_str()));

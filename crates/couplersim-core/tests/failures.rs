@@ -66,6 +66,11 @@ fn bad_models_name_the_offending_item() {
     assert!(e.contains("cars[0].mass") && e.contains("-5"), "{e}");
 
     let mut s = spring_case();
+    s.cars[0].velocity = 1e300;
+    let e = Model::compile(&s).unwrap_err().to_string();
+    assert!(e.contains("cars[0].velocity") && e.contains("kinetic energy") && e.contains("not finite"), "{e}");
+
+    let mut s = spring_case();
     s.interfaces[0].front = "wal".into();
     let e = Model::compile(&s).unwrap_err().to_string();
     assert!(e.contains("interfaces[0].front") && e.contains("did you mean 'wall'") && e.contains("unknown car 'wal'"), "{e}");
