@@ -214,6 +214,11 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    with _TerminateAsInterrupt():
+        return _report(args)
+
+
+def _report(args: argparse.Namespace) -> int:
     from .report import report_folder
 
     folder = Path(args.results)
@@ -225,6 +230,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    with _TerminateAsInterrupt():
+        return _compare(args)
+
+
+def _compare(args: argparse.Namespace) -> int:
     from .compare import write_comparison
 
     for d in args.results:

@@ -480,6 +480,11 @@ def write_report(
         raise ValueError("write_report needs a folder")
     reassessed = ensure_assessment(data, decel_limit_g)
     say = progress or (lambda _m: None)
+    # what a killed report left behind
+    from .results import remove_dead_temps
+
+    remove_dead_temps(folder, ".report.tmp-")
+    remove_dead_temps(folder, ".plots.old-")
     tmp = folder / f".report.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()

@@ -587,21 +587,24 @@ def _pid_alive(pid: int) -> bool:
 def remove_stale_temps(out_dir: Path) -> list[Path]:
     """Remove the temporary siblings of ``out_dir`` left by writers that were killed
     (``.<name>.tmp-<pid>`` / ``.<name>.old-<pid>`` of processes no longer running)."""
+    removed = remove_dead_temps(out_dir.parent, f".{out_dir.name}.tmp-")
+    if out_dir.exists():  # (else an .old folder is the only copy of earlier results: kept)
+        removed += remove_dead_temps(out_dir.parent, f".{out_dir.name}.old-")
+    return removed
+
+
+def remove_dead_temps(parent: Path, prefix: str) -> list[Path]:
+    """Remove the folders ``parent/<prefix><pid>`` of processes no longer running."""
     removed: list[Path] = []
-    parent = out_dir.parent
     if not parent.is_dir():
         return removed
-    for tag in ("tmp", "old"):
-        prefix = f".{out_dir.name}.{tag}-"
-        for p in parent.glob(f"{prefix}*"):
-            pid_text = p.name[len(prefix):]
-            if not pid_text.isdigit() or int(pid_text) == os.getpid() or not p.is_dir() or p.is_symlink():
-                continue
-            if not _pid_alive(int(pid_text)):
-                if tag == "old" and not out_dir.exists():
-                    continue  # the only copy of earlier results: keep it for the user
-                shutil.rmtree(p, ignore_errors=True)
-                removed.append(p)
+    for p in parent.glob(f"{prefix}*"):
+        pid_text = p.name[len(prefix):]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid() or not p.is_dir() or p.is_symlink():
+            continue
+        if not _pid_alive(int(pid_text)):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
     return removed
 
 
@@ -742,4 +745,5 @@ __all__ = [
     "run_options",
     "write_csv",
     "remove_stale_temps",
+    "remove_dead_temps",
 ]

@@ -130,6 +130,20 @@ def test_report_command_redoes_the_report_with_another_limit(tmp_path: Path) -> 
     assert cli.main(["report", str(tmp_path / "missing")]) == 2
 
 
+def test_a_report_clears_what_a_killed_report_left(tmp_path: Path) -> None:
+    # a report terminated mid-way (SIGTERM was not turned into a clean stop) left its
+    # temporary folder, which no later report removed
+    out = tmp_path / "r"
+    assert cli.main(["run", str(SMALL), "--out", str(out), "--quiet", "--no-report"]) == 0
+    dead = 2**22 + 12345  # above Linux's default pid_max: no such process
+    for name in (f".report.tmp-{dead}", f".plots.old-{dead}"):
+        (out / name).mkdir()
+        (out / name / "x.png").write_bytes(b"png")
+    (out / ".report.tmp-notapid").mkdir()
+    assert cli.main(["report", str(out), "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [".report.tmp-notapid"]
+
+
 def test_a_failing_report_keeps_the_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     def boom(*a: object, **k: object) -> None:
         raise RuntimeError("no plots today")
