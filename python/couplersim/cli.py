@@ -446,7 +446,7 @@ def _check_fit_outputs(outputs: list[tuple[str, Path]], inputs: list[Path], forc
 
 def _cmd_fit(args: argparse.Namespace) -> int:
     from . import fit as cfit
-    from .fit.validation import DEVIATION_LIMIT, plot_validation
+    from .fit.validation import plot_validation
 
     out = Path(args.out)
     if out.suffix != ".toml":
@@ -497,14 +497,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     print()
     print("validation (each rig test re-simulated with the fitted component):")
     print(v.table())
-    poor = {k: d for k, d in v.worst().items() if not d <= DEVIATION_LIMIT}  # NaN counts as poor
+    poor = v.poor()
     if poor and not args.accept_poor_fit:
-        raise BadInput(
-            "the fitted component does not reproduce its records: largest deviation "
-            + ", ".join(f"{k} {100 * d:.4g} %" for k, d in poor.items())
-            + f", above the limit of {100 * DEVIATION_LIMIT:g} % (docs/fitting.md); check the records (units in the "
-            "headers, mass, sensor signs) or pass --accept-poor-fit to write it anyway; nothing was written"
-        )
+        raise BadInput(v.poor_message() + " or pass --accept-poor-fit to write it anyway; nothing was written")
     path = cfit.write_component(f, out, validation=v, overwrite=args.force)
     if not args.no_plots:
         v.plots = plot_validation(f, v, plots)

@@ -59,6 +59,8 @@ def test_tube_through_rubber_recovers_the_plastic_stroke(rubber, tmp_path: Path)
 
 def test_a_design_length_inside_the_tested_stroke_is_refused(rubber) -> None:  # type: ignore[no-untyped-def]
     recs = F.read_records([Path(__file__).resolve().parents[2] / "library" / "rig_records" / "intermediate_coupler"])
-    with pytest.raises(ScenarioError, match="shorter than the records' plastic stroke") as e:
+    with pytest.raises(ScenarioError, match="shorter than the plastic stroke of the records") as e:
         F.fit("deformation_tube", recs, series=[rubber], length=0.1)
-    assert e.value.key == "length" and "180." in str(e.value)
+    # (it named '<scenario text>: length', neither the option nor a record)
+    assert e.value.key == "length" and "180." in str(e.value) and "--length-mm" in str(e.value)
+    assert e.value.file is not None and e.value.file.endswith(".csv") and "<scenario text>" not in str(e.value)

@@ -617,3 +617,42 @@ def test_a_saved_scenario_with_a_relative_library_reopens(client: TestClient) ->
     r = client.get("/api/scenarios/rel").json()
     assert r["error"] is None and r["doc"]["library"] == [str((work / "mylib").resolve())]
     assert load(work / "scenarios" / "rel.toml").collision["rig"] == "my_tube"
+
+
+def test_an_explicit_text_is_checked_as_written_and_stored_with_its_comments(client: TestClient) -> None:
+    # second read: the user library's line put first shifted the errors' lines by one, and a
+    # text with its own library key was written anew, without its comments
+    work = client.app.state.workdir
+    tube = client.get("/api/library/intermediate_tube").json()
+    assert client.put("/api/library/mine", json={"kind": tube["kind"], "params": tube["params"], "table": tube["table"], "base": "intermediate_tube"}).status_code == 200
+    (work / "mylib").mkdir()
+    rig = (ROOT / RIG).read_text()
+    for text in (rig, "# my notes\n" + rig.replace("[collision]", 'library = ["mylib"]  # project items\n\n[collision]', 1)):
+        bad = text.replace("mass_t = 20.5", "mass_t = -20.5")
+        r = client.post("/api/scenario/validate", json={"toml": bad})
+        assert r.status_code == 422 and detail(r)["error"]["line"] == bad.splitlines().index("mass_t = -20.5") + 1
+        saved = Path(client.put("/api/scenarios/notes?overwrite=true", json={"toml": text}).json()["file"]).read_text()
+        assert tomllib.loads(saved)["library"][0] == str((work / "library").resolve())
+        # everything else as written, comments too
+        assert [x for x in saved.splitlines() if not x.startswith("library")] == [x for x in text.splitlines() if not x.startswith("library")]
+    assert tomllib.loads(saved)["library"] == [str((work / "library").resolve()), str((work / "mylib").resolve())]
+
+
+def test_a_save_without_base_does_not_replace_a_user_item(client: TestClient) -> None:
+    tube = client.get("/api/library/intermediate_tube").json()
+    rub = client.get("/api/library/rubber_buffer").json()
+    assert client.put("/api/library/mine", json={"kind": tube["kind"], "params": tube["params"], "table": tube["table"]}).status_code == 200
+    r = client.put("/api/library/mine", json={"kind": rub["kind"], "params": rub["params"], "table": rub["table"]})
+    assert r.status_code == 409 and client.get("/api/library/mine").json()["kind"] == "deformation_tube"
+
+
+def test_the_gui_refuses_a_poor_fit_as_the_command_does(client: TestClient) -> None:
+    # a record whose mass is wrong (25 t for 20.5 t) fits a buffer 235 % off its peak force
+    rec = (ROOT / "library" / "rig_records" / "rubber_buffer" / "rubber_buffer_7.0kmh.csv").read_text()
+    assert "# mass_t = 20.5" in rec
+    files = [("files", ("rec.csv", rec.replace("# mass_t = 20.5", "# mass_t = 25").encode(), "text/csv"))]
+    r = client.post("/api/library/fit", data={"kind": "rubber_buffer", "name": "poor"}, files=files)
+    assert r.status_code == 422 and "does not reproduce its records" in detail(r)["message"] and detail(r)["poor"], r.text
+    assert client.get("/api/library/poor").status_code == 404 and not list((client.app.state.workdir / "library").iterdir())
+    r = client.post("/api/library/fit", data={"kind": "rubber_buffer", "name": "poor", "accept_poor_fit": "true"}, files=files)
+    assert r.status_code == 200 and r.json()["source"] == "user"

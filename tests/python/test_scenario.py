@@ -449,8 +449,6 @@ ERROR_CASES = [
     ("rtol of 1", "rtol = 1e-6", "rtol = 1.0", "solver.rtol", 1.0, "rtol = 1.0", ["a relative tolerance below 1"]),
     ("output_dt above the duration", "output_dt_ms = 1.0", "output_dt_ms = 600.0", "solver.output_dt_ms", 600.0, "output_dt_ms",
      ["the output interval is longer than the run", "duration_s = 0.5", "at most the duration"]),
-    ("duration below the default output_dt", "duration_s = 0.5\noutput_dt_ms = 1.0", "duration_ms = 0.5", "solver.duration_ms", 0.5,
-     "duration_ms", ["the output interval is longer than the run", "output_dt 0.001 s (the default)"]),
     # the name is the results folder's name (results/<name>): a plain folder name only
     ("name is an absolute path", 'name = "three_into_three"', 'name = "/tmp/victim"', "name", "/tmp/victim", 'name = "/tmp/victim"',
      ["not usable as the results folder name", "holds '/'", "plain folder name"]),
@@ -462,6 +460,15 @@ ERROR_CASES = [
     ("empty name", 'name = "three_into_three"', 'name = ""', "name", "", 'name = ""', ["the name is empty"]),
     ("reserved name", 'name = "three_into_three"', 'name = "NUL"', "name", "NUL", 'name = "NUL"', ["reserved device name"]),
 ]
+
+
+def test_solver_options_that_do_not_contradict_load(tmp_path: Path) -> None:
+    # a run shorter than the default output interval (no output_dt given), and dopri5's step
+    # sizes with RK4, which ignores them: nothing contradicts (both were refused at first)
+    short = BASE.replace("duration_s = 0.5\noutput_dt_ms = 1.0", "duration_ms = 0.5")
+    assert short != BASE and loads(short, file=tmp_path / "s.toml", reference=False).options["t_end"] == 0.0005
+    rk4 = BASE.replace('method = "dopri5"', 'method = "rk4"\ndt_ms = 0.1\nh_min_s = 1.0')
+    assert rk4 != BASE and loads(rk4, file=tmp_path / "r.toml", reference=False).options["solver"] == "rk4"
 
 
 @pytest.mark.parametrize("case", ERROR_CASES, ids=[c[0] for c in ERROR_CASES])

@@ -508,8 +508,10 @@ def fit_deformation_tube(
         ft = float(plat[0])
     if length and length < pmax:
         # before, a design length inside the tested stroke was silently ignored
-        raise ScenarioError(None, "length", f"{length * 1e3:.4g} mm", f"at least the largest plastic stroke tested, {pmax * 1e3:.4g} mm",
-                            reason="the tube's design length is shorter than the records' plastic stroke")
+        longest = max(records, key=lambda r: float(np.max(r.displacement)))
+        raise ScenarioError(longest.file, "length", f"{length * 1e3:.4g} mm", f"at least the largest plastic stroke tested, {pmax * 1e3:.4g} mm",
+                            reason="the tube's design length is shorter than the plastic stroke of the records",
+                            subject=f"the tube's design length (--length-mm) {length * 1e3:.4g} mm")
     xs_, fs_ = list(grid), list(plat)
     if length and length > pmax * 1.001:
         xs_.append(float(length))

@@ -94,6 +94,20 @@ class Validation:
             out["rms_force_share"] = max(out.get("rms_force_share", 0.0), r.rms_force_share)
         return out
 
+    def poor(self) -> dict[str, float]:
+        """The figures of :meth:`worst` beyond :data:`DEVIATION_LIMIT` (NaN counts as poor)."""
+        return {k: d for k, d in self.worst().items() if not d <= DEVIATION_LIMIT}
+
+    def poor_message(self) -> str:
+        """Why a poor fit is refused (empty where it is not poor)."""
+        poor = self.poor()
+        if not poor:
+            return ""
+        return ("the fitted component does not reproduce its records: largest deviation "
+                + ", ".join(f"{k} {100 * d:.4g} %" for k, d in poor.items())
+                + f", above the limit of {100 * DEVIATION_LIMIT:g} % (docs/fitting.md); check the records (units in the "
+                "headers, mass, sensor signs)")
+
     def table(self) -> str:
         head = (f"{'record':<30} {'km/h':>5} {'peak kN rec/mod':>17} {'stroke mm rec/mod':>18} "
                 f"{'E(max) kJ rec/mod':>18} {'absorbed kJ rec/mod':>20} {'RMS kN':>7} {'RMS %pk':>7}")

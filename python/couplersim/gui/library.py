@@ -377,9 +377,9 @@ class LibraryStore:
     def save(self, name: str, body: dict[str, Any], *, base_name: str | None = None, overwrite: bool = False) -> dict[str, Any]:
         """Check, then write ``name`` into the user library (TOML + CSV), atomically. A user
         item of that name is replaced only when it is the one edited (``base_name`` is
-        ``name``) or with ``overwrite`` (else 409)."""
+        ``name``; not given, it is not) or with ``overwrite`` (else 409)."""
         with self._lock:
-            if (self.user_dir / f"{name}.toml").is_file() and (base_name or name) != name and not overwrite:
+            if (self.user_dir / f"{name}.toml").is_file() and base_name != name and not overwrite:
                 raise BadRequest(409, f"the user library already has an item '{name}'; save with overwrite to replace it, or choose another name",
                                  exists=True)
             doc, table, tmp = self._stage(name, body, base_name)
@@ -406,9 +406,11 @@ class LibraryStore:
 
     # ------------------------------------------------------------------ rig records
 
-    def fit(self, kind: str, name: str, files: list[tuple[str, bytes]], *, cutoff_hz: float | None = None) -> dict[str, Any]:
+    def fit(self, kind: str, name: str, files: list[tuple[str, bytes]], *, cutoff_hz: float | None = None,
+            accept_poor_fit: bool = False) -> dict[str, Any]:
         """Fit a component of ``kind`` to rig records (CSV files, docs/fitting.md) and save it
-        into the user library as ``name``."""
+        into the user library as ``name``; a fit that does not reproduce its records is refused
+        (as by ``couplersim fit``) unless ``accept_poor_fit``."""
         from .. import fit as fitmod
 
         valid_name(name)
@@ -430,6 +432,9 @@ class LibraryStore:
                 opts = {} if cutoff_hz is None else {"cutoff_hz": cutoff_hz}
                 f = fitmod.fit(kind, recs, **opts)
                 v = fitmod.validate_fit(f)
+                if v.poor() and not accept_poor_fit:
+                    raise BadRequest(422, v.poor_message() + "; nothing was saved", fit_report=v.table(),
+                                     poor={k: d if math.isfinite(d) else None for k, d in v.poor().items()})
                 out = Path(td) / "out" / f"{name}.toml"
                 fitmod.write_component(f, out, validation=v)
             except ScenarioError as e:

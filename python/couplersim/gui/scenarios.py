@@ -5,6 +5,7 @@ reader the command line uses, so what the GUI accepts, ``couplersim run`` accept
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -154,6 +155,23 @@ def describe(sc: Any) -> dict[str, Any]:
         "warnings": list(sc.warnings),
         "library": list(sc.library),
     }
+
+
+def with_library_line(text: str, library: list[str]) -> str:
+    """Scenario ``text`` with its top-level ``library`` key set to ``library``, the rest of
+    the text (comments too) as it was: the key's value replaced where the text has one (before
+    its first table), else a line put first."""
+    line = f"library = {json.dumps(library)}"
+    head = re.search(r"^\s*\[", text, flags=re.M)
+    top = text[: head.start()] if head else text
+    m = re.search(r"^library\s*=\s*\[.*?\]", top, flags=re.M | re.S)
+    out = text[: m.start()] + line + text[m.end():] if m else f"{line}  # (added by couplersim gui)\n" + text
+    try:
+        if tomllib.loads(out).get("library") == library:
+            return out
+    except tomllib.TOMLDecodeError:
+        pass
+    return to_toml(dict(tomllib.loads(text), library=library))  # (a value the pattern missed: written anew)
 
 
 def with_user_library(doc: dict[str, Any], user_library: Path) -> dict[str, Any]:

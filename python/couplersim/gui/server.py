@@ -32,6 +32,7 @@ from .scenarios import (
     options_for_form,
     to_toml,
     validate_text,
+    with_library_line,
     with_user_library,
 )
 
@@ -225,29 +226,27 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
             doc = dict(doc, library=[str((work / f).resolve()) if isinstance(f, str) else f for f in doc["library"]])
         return doc
 
-    def scenario_text(body: ScenarioBody) -> tuple[str, dict[str, Any] | None]:
+    def scenario_text(body: ScenarioBody) -> tuple[str, str]:
+        """The scenario's text as checked (a TOML body as given: its errors name its own
+        lines) and as stored (saved or run): naming the library folders as checked here, so
+        that `couplersim run` reads the same from the saved file or the run's scenario.toml."""
         if (body.doc is None) == (body.toml is None):
             raise BadRequest(400, "give the scenario as 'doc' (a JSON object) or as 'toml' (text), one of the two")
         if body.doc is not None:
-            doc = libraries_as_validated(body.doc)
-            return to_toml(doc), doc
+            text = to_toml(libraries_as_validated(body.doc))
+            return text, text
         text = body.toml or ""
         doc = from_toml(text)  # syntax check: 400 with the line
-        # the file names the library folders as checked here, as a form document's does (what
-        # validates and runs here is then what `couplersim run` reads from the saved file or
-        # the run's scenario.toml)
         wanted = libraries_as_validated(doc)
-        if wanted.get("library") != doc.get("library"):
-            if "library" in doc:
-                text = to_toml(wanted)
-            else:
-                text = f"library = {json.dumps(wanted['library'])}  # the GUI's user library (added by couplersim gui)\n" + text
-        return text, None
+        if wanted.get("library") == doc.get("library"):
+            return text, text
+        return text, with_library_line(text, wanted["library"])
 
     def checked(body: ScenarioBody) -> tuple[str, Any]:
-        text, _ = scenario_text(body)
+        """The text to store and the scenario loaded from the text as checked."""
+        text, stored = scenario_text(body)
         sc, _ = validate_text(text, lib_store.user_dir, work)
-        return text, sc
+        return stored, sc
 
     # ------------------------------------------------------------------ page
 
@@ -307,8 +306,7 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
 
     @app.post("/api/scenario/render", tags=["scenarios"], summary="The TOML text of a form document (not checked)")
     def render(body: ScenarioBody) -> dict[str, Any]:
-        text, _ = scenario_text(body)
-        return {"toml": text}
+        return {"toml": scenario_text(body)[1]}
 
     @app.post("/api/scenario/validate", tags=["scenarios"],
               summary="Check a scenario as `couplersim validate` does; 422 with file/key/line/value/expected on error")
@@ -401,11 +399,11 @@ def create_app(workdir: str | Path, *, workers: int = 1, max_upload: int = MAX_U
     @app.post("/api/library/fit", tags=["library"],
               summary="Fit a component to rig records (CSV, docs/fitting.md) and save it into the user library")
     async def library_fit(kind: str = Form(...), name: str = Form(...), cutoff_hz: float | None = Form(None),
-                          files: list[UploadFile] = File(...)) -> dict[str, Any]:
+                          accept_poor_fit: bool = Form(False), files: list[UploadFile] = File(...)) -> dict[str, Any]:
         blobs = [(f.filename or "", await f.read()) for f in files]
         import anyio
 
-        return await anyio.to_thread.run_sync(lambda: lib_store.fit(kind, name, blobs, cutoff_hz=cutoff_hz))
+        return await anyio.to_thread.run_sync(lambda: lib_store.fit(kind, name, blobs, cutoff_hz=cutoff_hz, accept_poor_fit=accept_poor_fit))
 
     # ------------------------------------------------------------------ runs
 

@@ -372,14 +372,15 @@ def _check_solver_options(src: Source, table: dict[str, Any], keys: dict[str, st
 
     if "rtol" in given and o["rtol"] >= 1.0:
         refuse("rtol", "a relative tolerance below 1 (e.g. 1e-6)", "a tolerance of 100 % or more controls nothing")
-    if o["h_min"] > o["h_max"]:
+    # (the step sizes are dopri5's: RK4 takes dt and ignores them)
+    if o["method"] == "dopri5" and o["h_min"] > o["h_max"]:
         f = "h_min" if "h_min" in given else "h_max"
         refuse(f, "h_min at most h_max", f"the smallest step is above the largest ({value('h_min')}, {value('h_max')})")
-    if "h_init" in given and not o["h_min"] <= o["h_init"] <= o["h_max"]:
+    if o["method"] == "dopri5" and "h_init" in given and not o["h_min"] <= o["h_init"] <= o["h_max"]:
         refuse("h_init", "a first step between h_min and h_max", f"it is outside [{o['h_min']:g} s, {o['h_max']:g} s] ({value('h_min')}, {value('h_max')})")
-    if o["output_dt"] is not None and o["output_dt"] > o["t_end"]:
-        f = "output_dt" if "output_dt" in given else "duration"
-        refuse(f, "an output interval at most the duration", f"the output interval is longer than the run ({value('output_dt')}, {value('duration')})")
+    # (a run shorter than the default interval is sampled at its ends: refused only where asked for)
+    if "output_dt" in given and o["output_dt"] is not None and o["output_dt"] > o["t_end"]:
+        refuse("output_dt", "an output interval at most the duration", f"the output interval is longer than the run ({value('output_dt')}, {value('duration')})")
 
 
 def _members(node: Node) -> list[Node]:

@@ -127,7 +127,8 @@ async function loadSaved() {
 async function loadOptions() {
   S.options = await api("GET", "/api/scenario/options");
 }
-function openScenario(res) {
+function openScenario(res, savedAs = null) {
+  S.savedAs = savedAs;  // the saved scenario opened (saving it again asks nothing)
   S.doc = res.doc;
   S.form = res.form;
   $("#scenario-error").classList.add("hidden");
@@ -156,7 +157,7 @@ $("#open-example").addEventListener("click", async () => {
 $("#open-saved").addEventListener("click", async () => {
   const n = $("#saved-select").value;
   if (!n) return;
-  try { openScenario(await api("GET", "/api/scenarios/" + encodeURIComponent(n))); }
+  try { openScenario(await api("GET", "/api/scenarios/" + encodeURIComponent(n)), n); }
   catch (e) { banner(e.message); }
 });
 $("#upload-scenario").addEventListener("change", async (ev) => {
@@ -376,8 +377,11 @@ $("#toggle-toml").addEventListener("click", () => {
 $("#save-btn").addEventListener("click", async () => {
   const name = $("#save-name").value.trim();
   try {
-    const r = await saveAsking("/api/scenarios/" + encodeURIComponent(name), scenarioBody(), `A saved scenario '${name}'`);
+    const path = "/api/scenarios/" + encodeURIComponent(name);
+    const r = name === S.savedAs ? await api("PUT", path + "?overwrite=true", scenarioBody())
+                                 : await saveAsking(path, scenarioBody(), `A saved scenario '${name}'`);
     if (!r) return;
+    S.savedAs = name;
     toast(`saved ${r.file}`);
     await loadSaved();
   } catch (e) { showValidation(e.detail && e.detail.error ? e.detail : null, null); if (!(e.detail && e.detail.error)) banner(e.message); }
