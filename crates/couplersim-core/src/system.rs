@@ -58,6 +58,16 @@ pub struct SeriesMemo {
     pub hi: f64,
 }
 
+/// How [`Eval::softening_force`] solved a series: the member whose law falls (index in the
+/// series), the others' states at the chain's yield (leaves; none in a stage), the members'
+/// compliance summed, and whether the falling member is on a flat piece (infinite compliance).
+struct Softened {
+    member: usize,
+    bases: Vec<Option<(LeafState, Prepared)>>,
+    compliance: f64,
+    flat: bool,
+}
+
 /// A series node of single static elements that all have frozen laws, straight lines but
 /// for at most one (a rubber on a curve): its deflection at force F is
 /// δ(F) = p + c·F + d_curved(F). The stages solve this at once on the frozen laws (on the
@@ -414,10 +424,14 @@ impl<'a> Eval<'a> {
                         heap.resize(statics.len(), (0.0, 0.0));
                         &mut heap
                     };
+                    let mut softened = None;
                     let (f, bracket, dc_at_f) = match self.plateau_force(statics, d - offset, dc)? {
                         Some(f) => (f, (f, f), true),
                         None => match if self.m.node_softens[n] { self.softening_force(n, statics, d - offset, dc)? } else { None } {
-                            Some(f) => (f, (f, f), true),
+                            Some((f, sf)) => {
+                                softened = Some(sf);
+                                (f, (f, f), true)
+                            }
                             None => self.series_force(n, statics, d - offset, dc)?,
                         },
                     };
@@ -441,8 +455,13 @@ impl<'a> Eval<'a> {
                             }
                         }
                     }
-                    if self.states || !self.frozen_left(statics, f, dc, dc_at_f)? {
-                        self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
+                    match softened {
+                        Some(sf) if self.states => self.softened_states(statics, &sf, f, rate_static, dc)?,
+                        _ => {
+                            if self.states || !self.frozen_left(statics, f, dc, dc_at_f)? {
+                                self.distribute(statics, f, bracket, d - offset, rate_static, dc, dc_at_f)?;
+                            }
+                        }
                     }
                     f
                 }
@@ -595,7 +614,7 @@ impl<'a> Eval<'a> {
     /// done) where no member falls ahead, or the target is reached at or below its yield (the
     /// ordinary solve then holds: every inverse law is single there). In a stage, a member
     /// that has a frozen law continues it instead (it is marked where it leaves its range).
-    fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<f64>> {
+    fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<(f64, Softened)>> {
         let (m, h) = (self.m, self.h);
         // the member that flows first: the lowest yield, should two fall ahead
         let mut falling: Option<(usize, usize, f64, &[f64])> = None;
@@ -620,41 +639,110 @@ impl<'a> Eval<'a> {
         if target <= at_yield + tol_r {
             return Ok(None);
         }
-        // the first knot of the member's law beyond its yield at which the chain's deflection
-        // reaches the target; a knot below the one before it is a snap
-        let (mut lo, mut r_lo) = (dc[i].0, at_yield - target);
+        // the chain's force rose to the yield, then falls: the others' laws go on from their
+        // states at the yield, not from those committed below it (a rubber then unloads from
+        // the yield on its neutral line instead of sliding back down its loading curve). In a
+        // stage they keep their frozen laws (the end of the step sees their turn: a switch)
+        let bases: Vec<Option<(LeafState, Prepared)>> = statics
+            .iter()
+            .enumerate()
+            .map(|(j, &k)| match m.nodes[k] {
+                Node::Leaf(lj) if j != i && !self.frozen => {
+                    let el = &m.leaves[lj].element;
+                    let at = el.trial_with(&h.leaves[lj], dc[j].0, 0.0, true);
+                    Some((at, el.prepare(&at)))
+                }
+                _ => None,
+            })
+            .collect();
+        // march from the yield to the first deflection of the member at which the chain's
+        // reaches the target: Newton steps from below where the chain's deflection rises (on a
+        // concave stretch they stay below the root; past a convex one they bracket it), up to
+        // the next knot of the member's law at most; where it falls, on to the next knot. A
+        // fall on the way (the chain's deflection has a local maximum, also between knots,
+        // where another member's compliance changes) is a snap
+        let mut lo = dc[i].0;
+        // (at its yield the member's law is still its elastic line: the slope is positive)
+        let (mut r_lo, mut slope_lo, _) = self.softening_residual(statics, &bases, i, l, lo, target)?;
         let mut snaps = false;
-        let mut hi = None;
-        let x_yield = lo;
-        for &x in knots.iter().filter(|&&x| x > x_yield) {
-            let r = self.softening_residual(statics, i, l, x, target)?.0;
-            if r >= 0.0 {
-                hi = Some(x);
+        let mut found = None;
+        for _ in 0..400 {
+            let knot = knots.iter().copied().find(|&k| k > lo * (1.0 + 1e-14) + 1e-15).unwrap_or(f64::INFINITY);
+            let x = if slope_lo > 0.0 {
+                (lo - r_lo / slope_lo).min(knot)
+            } else {
+                snaps = true;
+                // (beyond the last knot the member's law no longer falls, nor the chain's deflection)
+                if knot.is_finite() { knot } else { lo - r_lo }
+            };
+            let (r, slope, _) = self.softening_residual(statics, &bases, i, l, x, target)?;
+            if r >= -tol_r {
+                found = Some((x, r));
                 break;
             }
-            snaps |= r < r_lo;
-            (lo, r_lo) = (x, r);
+            snaps |= r < r_lo - tol_r;
+            (lo, r_lo, slope_lo) = (x, r, slope);
         }
-        let hi = match hi {
-            Some(hi) => hi,
-            None => {
-                // beyond the last knot the law no longer falls: the chain's deflection grows
-                // at least as fast as the member's
-                let mut step = -r_lo;
-                let mut x = lo + step;
-                while self.softening_residual(statics, i, l, x, target)?.0 < 0.0 {
-                    step *= 2.0;
-                    x = lo + step;
-                    if !x.is_finite() {
-                        return Err(self.fail());
-                    }
-                }
-                x
+        let Some((hi, r_hi)) = found else { return Err(self.fail()) };
+        let x = if r_hi <= tol_r { hi } else { self.softening_root(statics, &bases, i, l, target, (lo, hi), tol_r)? };
+        let (_, _, f) = self.softening_residual(statics, &bases, i, l, x, target)?;
+        let mut csum = 0.0;
+        for (j, &k) in statics.iter().enumerate() {
+            if j != i {
+                dc[j] = self.other_deflection(k, bases[j].as_ref(), f)?;
+                csum += dc[j].1;
             }
-        };
+        }
+        let mut s = h.leaves[l];
+        m.leaves[l].element.trial_prepared(&h.leaves[l], &h.prep[l], x, 0.0, false, &mut s);
+        let slope = m.leaves[l].element.law_slope(&s);
+        dc[i] = (x, 1.0 / slope);
+        csum += 1.0 / slope;
+        self.out.series[n] = SeriesMemo { target, slope: csum, lo: f, hi: f };
+        if snaps {
+            self.out.jump[self.iface] = Some(l);
+        }
+        Ok(Some((f, Softened { member: i, bases, compliance: csum, flat: slope == 0.0 })))
+    }
+
+    /// The trial states of a series solved by [`Eval::softening_force`] at force `f` (`dc`:
+    /// the members' deflections and compliances), instead of [`Eval::distribute`]: the others
+    /// from their states at the yield. The rate is shared in proportion to the compliances
+    /// (all of it to the member on a flat piece of its law).
+    fn softened_states(&mut self, statics: &[usize], sf: &Softened, f: f64, rate: f64, dc: &[(f64, f64)]) -> Result<()> {
+        for (j, &k) in statics.iter().enumerate() {
+            let (d, c) = dc[j];
+            let share = if sf.flat { (j == sf.member) as u8 as f64 } else { c / sf.compliance };
+            match (&sf.bases[j], &self.m.nodes[k]) {
+                (Some((at, prep)), &Node::Leaf(l)) => {
+                    self.m.leaves[l].element.trial_prepared(at, prep, d, rate * share, self.with_work, &mut self.out.leaves[l]);
+                    self.out.node_force[k] = f;
+                }
+                _ => {
+                    self.force_fast(k, d, rate * share)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Deflection and compliance of static member `k` of a series at force `f`: from its
+    /// state at a yield of the chain where `base` holds it ([`Eval::softening_force`]).
+    fn other_deflection(&mut self, k: usize, base: Option<&(LeafState, Prepared)>, f: f64) -> Result<(f64, f64)> {
+        match (base, &self.m.nodes[k]) {
+            (Some((at, prep)), &Node::Leaf(l)) => Ok(self.m.leaves[l].element.deflection_prepared(at, prep, f)),
+            _ => self.deflection_fast(k, f),
+        }
+    }
+
+    /// For [`Eval::softening_force`]: the deflection of member `i` (leaf `l`) in `bracket`
+    /// at which the chain's deflection is `target`.
+    #[allow(clippy::too_many_arguments)]
+    fn softening_root(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, l: usize, target: f64, bracket: (f64, f64), tol_r: f64) -> Result<f64> {
+        let (lo, hi) = bracket;
         let mut err = None;
         let root = solve_increasing(
-            |x| match self.softening_residual(statics, i, l, x, target) {
+            |x| match self.softening_residual(statics, bases, i, l, x, target) {
                 Ok((r, slope, _)) => (r, slope),
                 Err(e) => {
                     err = Some(e);
@@ -673,28 +761,12 @@ impl<'a> Eval<'a> {
         if !root.converged {
             return Err(self.fail());
         }
-        let (_, _, f) = self.softening_residual(statics, i, l, root.x, target)?;
-        let mut csum = 0.0;
-        for (j, &k) in statics.iter().enumerate() {
-            if j != i {
-                dc[j] = self.deflection_fast(k, f)?;
-                csum += dc[j].1;
-            }
-        }
-        let mut s = h.leaves[l];
-        m.leaves[l].element.trial_prepared(&h.leaves[l], &h.prep[l], root.x, 0.0, false, &mut s);
-        let slope = m.leaves[l].element.law_slope(&s);
-        dc[i] = (root.x, 1.0 / slope);
-        self.out.series[n] = SeriesMemo { target, slope: csum + 1.0 / slope, lo: f, hi: f };
-        if snaps {
-            self.out.jump[self.iface] = Some(l);
-        }
-        Ok(Some(f))
+        Ok(root.x)
     }
 
     /// For [`Eval::softening_force`]: where member `i` (leaf `l`) of a series is at deflection
     /// `x`, the chain's deflection less `target`, its slope in x, and the member's force.
-    fn softening_residual(&mut self, statics: &[usize], i: usize, l: usize, x: f64, target: f64) -> Result<(f64, f64, f64)> {
+    fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, l: usize, x: f64, target: f64) -> Result<(f64, f64, f64)> {
         let (el, c) = (&self.m.leaves[l].element, &self.h.leaves[l]);
         let mut s = *c;
         el.trial_prepared(c, &self.h.prep[l], x, 0.0, false, &mut s);
@@ -702,7 +774,7 @@ impl<'a> Eval<'a> {
         let (mut d, mut cc) = (x, 0.0);
         for (j, &k) in statics.iter().enumerate() {
             if j != i {
-                let (dk, ck) = self.deflection_fast(k, f)?;
+                let (dk, ck) = self.other_deflection(k, bases[j].as_ref(), f)?;
                 d += dk;
                 cc += ck;
             }

@@ -138,3 +138,41 @@ fn snaps(stroke: Vec<f64>, force: Vec<f64>, k_spring: f64) {
     // the tube flowed past the drop, onto the rise behind it
     assert!(reference.summary().elements[0].max_deflection_m > 0.03, "{}", reference.summary().elements[0].max_deflection_m);
 }
+
+/// A falling plateau behind a rubber buffer, solved against RK4 at 2 µs: dopri5 at rtol 1e-3
+/// and 1e-6 within `tol` of the initial energy (kinetic energy; the tube's work within 1e-5),
+/// balance below `tol` too.
+fn behind_a_rubber(trigger: f64, stroke: Vec<f64>, force: Vec<f64>, v0: f64, tol: f64) {
+    let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: trigger, plateau_stroke: stroke, plateau_force: force });
+    let spec = into_wall(80_000.0, v0, NodeSpec::Series(vec![tube, rubber("rubber")]));
+    let e0 = 0.5 * 80_000.0 * v0 * v0;
+    let reference = run(&spec, &rk4(2e-6, 1.0)).unwrap();
+    let (ke_ref, w_ref) = figures(&reference, 0);
+    for r in [run(&spec, &dopri(1e-3, 1.0)).unwrap(), run(&spec, &dopri(1e-6, 1.0)).unwrap(), reference.clone()] {
+        let (ke, w) = figures(&r, 0);
+        assert!(r.summary().max_abs_balance_error < tol, "balance {:e}", r.summary().max_abs_balance_error);
+        assert!((ke - ke_ref).abs() < tol * e0 && (w - w_ref).abs() < 1e-5 * e0, "KE {ke} vs {ke_ref}, work {w} vs {w_ref} J");
+    }
+    assert!(reference.summary().elements[0].max_deflection_m > 0.02, "{}", reference.summary().elements[0].max_deflection_m);
+}
+
+/// A plateau that drops from 800 to 150 kN over 20 mm: as the force falls the rubber unloads
+/// first on its stiff neutral line, then on its soft unloading curve, so the chain's
+/// deflection peaks inside that piece of the tube's law, not at a knot. Found in review: the
+/// solve took a later root there and booked no snap (balance 2.8e-2 with dopri5 at rtol 1e-3
+/// and 1e-6, and with RK4).
+#[test]
+fn a_chain_behind_a_rubber_snaps_where_its_deflection_peaks_between_knots() {
+    behind_a_rubber(8e5, vec![0.0, 0.02, 0.1, 0.3], vec![8e5, 1.5e5, 1.5e5, 9e5], 2.0, 1e-6);
+}
+
+/// A step across the tube's yield: the rubber is committed below it, and as the chain's force
+/// falls again it must unload from the yield (on its neutral line), not slide back down its
+/// loading curve. Found in review: that way the chain seemed to snap at once, and dopri5 ended
+/// 154 J of kinetic energy off RK4's at rtol 1e-6, the tube's work 167 J (6.7e-4 of the
+/// initial energy); now the work agrees to 0.002 J. (At 2.5 m/s the rubber goes solid: with a
+/// flat plateau too, the balance is then 7e-5 at rtol 1e-3, 9e-6 at 1e-6.)
+#[test]
+fn a_rubber_in_series_unloads_from_the_yield_of_a_falling_plateau() {
+    behind_a_rubber(6e5, vec![0.0, 0.02, 0.3], vec![6e5, 2e5, 2e5], 2.5, 1e-4);
+}
