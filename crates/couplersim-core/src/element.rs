@@ -527,6 +527,14 @@ impl ElementKind {
                         ));
                     }
                 }
+                // beyond its last point the curve goes on along its last segment: falling, it
+                // would reach zero and then pull
+                if curve.seg_slope(xs.len() - 2) < 0.0 {
+                    return Err(SimError::invalid(
+                        format!("{path}.force[{}]", xs.len() - 1),
+                        "the last segment of the collapse curve falls; beyond the table it is continued along that segment, down to zero force and below: end the curve with a flat or rising segment",
+                    ));
+                }
                 Element::Body { curve, k_el }
             }
         })

@@ -65,6 +65,12 @@ fn bad_models_name_the_offending_item() {
     let e = Model::compile(&s).unwrap_err().to_string();
     assert!(e.contains("cars[0].mass") && e.contains("-5"), "{e}");
 
+    // a collapse curve whose last segment falls is continued down to zero force and below
+    let mut s = spring_case();
+    s.interfaces[0].assembly = el("body", ElementKind::CarBody { crush: vec![0.0, 0.01, 0.05], force: vec![0.0, 2e6, 1.2e6] });
+    let e = Model::compile(&s).unwrap_err().to_string();
+    assert!(e.contains("force[2]") && e.contains("last segment of the collapse curve falls"), "{e}");
+
     let mut s = spring_case();
     s.cars[0].velocity = 1e300;
     let e = Model::compile(&s).unwrap_err().to_string();
