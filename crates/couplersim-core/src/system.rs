@@ -662,7 +662,8 @@ impl<'a> Eval<'a> {
         // fall on the way (the chain's deflection has a local maximum, also between knots,
         // where another member's compliance changes) is a snap
         let mut lo = dc[i].0;
-        // (at its yield the member's law is still its elastic line: the slope is positive)
+        // (the slope there is positive: the member's elastic line, or the falling law of a
+        // chain that is stable there)
         let (mut r_lo, mut slope_lo, _) = self.softening_residual(statics, &bases, i, l, lo, target)?;
         let mut snaps = false;
         let mut found = None;
