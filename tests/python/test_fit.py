@@ -189,7 +189,7 @@ def test_noisier_records_with_larger_offsets_still_fit(tmp_path: Path, truth: Li
     f = F.fit("rubber_buffer", F.read_records(paths), cutoff_hz=150)
     for c in f.report["conditioning"]:
         assert abs(c["force_offset_kN"] + 15.0) < 2.0 and abs(c["displacement_offset_mm"] + 2.0) < 0.05
-        assert c["velocity"] == "derivative of the filtered displacement"
+        assert c["velocity"].startswith("impact speed less the impulse of the force")
     lo = np.interp(f.element.deflection, node.deflection, node.loading)
     assert np.max(np.abs(np.array(f.element.loading) - lo)) < 0.02 * 1180e3
     assert abs(f.element.k_eq - node.k_eq) < 0.15 * node.k_eq

@@ -114,13 +114,62 @@ def impact_index(force: np.ndarray, threshold: float = IMPACT_THRESHOLD) -> int:
     return int(idx[0]) if len(idx) else 0
 
 
+def _velocity_without_speed_channel(rec: RigRecord, force: np.ndarray, x: np.ndarray,
+                                    i_imp: int) -> tuple[np.ndarray, str, float | None]:
+    """The stroke velocity of a record without a speed channel: (velocity, how, check).
+
+    At the impact the stroke velocity is the test mass's approach speed (the header's impact
+    speed), and during the contact the mass is slowed by the force at the wall alone, so its
+    speed is v0 - J(t)/m with J the impulse of the force since the impact. The impulse is the
+    running trapezoid integral of the force with the offsets removed (unfiltered: an integral
+    needs no filter), from the last sample before the impact (the contact begins between it
+    and the first impact sample). It is scaled so that the velocity is zero at the largest
+    stroke (where the stroke reverses), v = v0 (1 - J(t) / J(t_max)): the mass and the load
+    cell's gain then do not enter. Before the impact the stroke does not move (the derivative
+    of the filtered approach). ``check`` = the stroke this velocity travels from the impact to
+    the largest stroke over the measured largest stroke (1 for a consistent record).
+
+    The derivative of the filtered displacement is not used in the contact: differentiating
+    across the impact (central differences straddling it) halves the velocity at the first
+    samples, and differentiating the contact alone still takes the filter's start-up
+    transient, pinned to the first, noisy contact sample, at the very strokes where the map's
+    s = 0 column is read (the stroke-0 map error of the 1 kHz hydraulic tests without a speed
+    channel was up to 6.4 %, now 1.6 %; tests/python/test_fit_hydraulic_speed.py). It is the
+    fallback for a record that starts at the impact (no sample before it) or whose impulse to
+    the largest stroke is not positive."""
+    t = rec.time.astype(float)
+    n = len(t)
+    v = np.zeros(n)
+    if i_imp < 1 or n - i_imp < 3:
+        return np.gradient(x, t), "derivative of the filtered displacement (the record has no sample before the impact)", None
+    if i_imp >= 2:
+        v[:i_imp] = np.gradient(x[:i_imp], t[:i_imp])
+    j0 = i_imp - 1
+    seg = force[j0:]
+    J = np.concatenate([[0.0], np.cumsum(0.5 * (seg[1:] + seg[:-1]) * np.diff(t[j0:]))])
+    i_max = i_imp + int(np.argmax(x[i_imp:]))
+    j_max = float(J[i_max - j0])
+    if not j_max > 0:
+        v[i_imp:] = np.gradient(x[i_imp:], t[i_imp:], edge_order=2)
+        return v, "derivative of the filtered displacement from the impact on (the impulse to the largest stroke is not positive)", None
+    v0 = float(rec.impact_speed)
+    v[j0:] = v0 * (1.0 - J / j_max)
+    travel = float(np.sum(0.5 * (v[j0 + 1:i_max + 1] + v[j0:i_max]) * np.diff(t[j0:i_max + 1])))
+    xs = float(x[i_max] - x[j0])
+    check = round(travel / xs, 4) if xs > 0 else None
+    how = ("impact speed less the impulse of the force since the impact, scaled to stop at the largest stroke: "
+           f"v = v0 (1 - J(t)/J(t_max)), v0 = {v0:.4g} m/s, J(t_max) = {j_max:.5g} N s (= {j_max / v0 / 1e3:.4g} t x v0)")
+    return v, how, check
+
+
 def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, split: bool = True,
               min_pre_samples: int = BASELINE_SAMPLES) -> Conditioned:
     """Remove the zero offsets of force and displacement (the mean of the pre-impact samples)
     when ``zero``, low-pass all channels at ``cutoff_hz`` (None or 0: no filter), and compute
-    the stroke velocity (the speed channel where measured, else the derivative of the
-    filtered displacement). ``split``: filter the approach and the contact separately (the
-    impact is a step in the force). Raises :class:`ScenarioError` when the record has no pre-impact
+    the stroke velocity (the speed channel where measured, else the impact speed less the
+    impulse of the force since the impact: :func:`_velocity_without_speed_channel`).
+    ``split``: filter the approach and the contact separately (the impact is a step in the
+    force). Raises :class:`ScenarioError` when the record has no pre-impact
     part to take the offsets from (pass ``zero=False`` for records already zeroed)."""
     from ..scenario._errors import ScenarioError
 
@@ -176,8 +225,10 @@ def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, spl
         v = filt(rec.speed.astype(float)) if cutoff_hz else rec.speed.astype(float).copy()
         report["velocity"] = "speed channel"
     else:
-        v = np.gradient(x, rec.time)
-        report["velocity"] = "derivative of the filtered displacement"
+        v, how, check = _velocity_without_speed_channel(rec, f0, x, i_imp)
+        report["velocity"] = how
+        if check is not None:
+            report["velocity_check_stroke_ratio"] = check
     report["impact_time_s"] = float(rec.time[i_imp])
     return Conditioned(rec, rec.time.astype(float), f, x, v, f0, x0, i_imp, report)
 
