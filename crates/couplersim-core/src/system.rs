@@ -665,6 +665,7 @@ impl<'a> Eval<'a> {
         // (the slope there is positive: the member's elastic line, or the falling law of a
         // chain that is stable there)
         let (mut r_lo, mut slope_lo, _) = self.softening_residual(statics, &bases, i, l, lo, target)?;
+        let (x_yield, slope_yield) = (lo, slope_lo);
         let mut snaps = false;
         let mut found = None;
         for _ in 0..400 {
@@ -685,8 +686,20 @@ impl<'a> Eval<'a> {
             (lo, r_lo, slope_lo) = (x, r, slope);
         }
         let Some((hi, r_hi)) = found else { return Err(self.fail()) };
-        let x = if r_hi <= tol_r { hi } else { self.softening_root(statics, &bases, i, l, target, (lo, hi), tol_r)? };
-        let (_, _, f) = self.softening_residual(statics, &bases, i, l, x, target)?;
+        let (x, f) = if self.frozen && snaps && slope_yield > 0.0 {
+            // in a stage, where the chain would snap, it goes on along its branch, straight
+            // from the yield (as a frozen law goes on beyond its range), and the member is
+            // marked: the stages of the step taken again up to the snap must not see the force
+            // after it (their last one lies just past it), only the step's end does
+            self.mark_left(l);
+            let x = x_yield + (target - at_yield) / slope_yield;
+            let mut s = h.leaves[l];
+            m.leaves[l].element.trial_prepared(&h.leaves[l], &h.prep[l], x_yield, 0.0, false, &mut s);
+            (x, yield_force + m.leaves[l].element.law_slope(&s) * (x - x_yield))
+        } else {
+            let x = if r_hi <= tol_r { hi } else { self.softening_root(statics, &bases, i, l, target, (lo, hi), tol_r)? };
+            (x, self.softening_residual(statics, &bases, i, l, x, target)?.2)
+        };
         let mut csum = 0.0;
         for (j, &k) in statics.iter().enumerate() {
             if j != i {

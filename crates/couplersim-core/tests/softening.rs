@@ -176,3 +176,25 @@ fn a_chain_behind_a_rubber_snaps_where_its_deflection_peaks_between_knots() {
 fn a_rubber_in_series_unloads_from_the_yield_of_a_falling_plateau() {
     behind_a_rubber(6e5, vec![0.0, 0.02, 0.3], vec![6e5, 2e5, 2e5], 2.5, 1e-4);
 }
+
+/// A plateau that falls so steeply over its last 20 mm that the chain snaps straight onto the
+/// tube's end stop. The step taken again up to the snap ends just past it, and its stages saw
+/// the force after the snap: dopri5 at rtol 1e-3 ended with the tube's work 138 J short
+/// (36898 J against 37036 J, 7e-4 of the initial energy; found in review). In a stage the
+/// chain now goes on along its branch where it would snap.
+#[test]
+fn a_snap_onto_the_end_stop_is_not_seen_by_the_stages_before_it() {
+    for v0 in [2.2, 2.8] {
+        let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 8e5, plateau_stroke: vec![0.0, 0.03, 0.05], plateau_force: vec![8e5, 7.5e5, 2e5] });
+        let spec = into_wall(80_000.0, v0, NodeSpec::Series(vec![tube, spring(1e7)]));
+        let e0 = 0.5 * 80_000.0 * v0 * v0;
+        let (ke_ref, w_ref) = figures(&run(&spec, &rk4(2e-6, 1.0)).unwrap(), 0);
+        for rtol in [1e-3, 1e-6] {
+            let r = run(&spec, &dopri(rtol, 1.0)).unwrap();
+            let (ke, w) = figures(&r, 0);
+            assert!(r.summary().elements[0].limit_exceeded, "v0 {v0}: the tube reached its end stop");
+            assert!(r.summary().max_abs_balance_error < 1e-6, "v0 {v0}, rtol {rtol}: balance {:e}", r.summary().max_abs_balance_error);
+            assert!((ke - ke_ref).abs() < 1e-5 * e0 && (w - w_ref).abs() < 1e-5 * e0, "v0 {v0}, rtol {rtol}: KE {ke} vs {ke_ref}, work {w} vs {w_ref} J");
+        }
+    }
+}
