@@ -330,12 +330,27 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- schema, paper-table
 
 
+def _check_out_file(out: Path, own: str, what: str, force: bool) -> None:
+    """Refuse an --out FILE that exists and is not an earlier output of the command (its text
+    holds ``own`` in its first 64 KiB), unless ``force``: a user's file is not replaced unasked."""
+    if out.parent != Path("") and not out.parent.is_dir():
+        raise BadInput(f"folder '{out.parent}' of --out does not exist")
+    if out.is_dir():
+        raise BadInput(f"--out {out} is a folder; expected a file name")
+    if out.exists() and not force:
+        try:
+            head = out.read_text(encoding="utf-8", errors="replace")[:1 << 16]
+        except OSError:
+            head = ""
+        if own not in head:
+            raise BadInput(f"'{out}' exists and is not {what}; use --force to replace it, or choose another --out")
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     text = json.dumps(_scenario_module().schema(), indent=2, ensure_ascii=False) + "\n"
     if args.out:
         out = Path(args.out)
-        if out.parent != Path("") and not out.parent.is_dir():
-            raise BadInput(f"folder '{out.parent}' of --out does not exist")
+        _check_out_file(out, '"$schema"', "a JSON Schema written by couplersim schema", args.force)
         write_text_atomic(out, text)
         print(f"schema written to {out}", file=sys.stderr)
     else:
@@ -353,6 +368,8 @@ def _cmd_paper_table(args: argparse.Namespace) -> int:
             _err("the paper comparison is not available in this installation (couplersim.paper is missing)")
             return EXIT_FAILED
         raise
+    if args.out:
+        _check_out_file(Path(args.out), "# couplersim against the paper", "a table written by couplersim paper-table", args.force)
     ret = paper.main(out=args.out)
     return int(ret) if isinstance(ret, int) else EXIT_OK
 
@@ -374,8 +391,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
     out = Path(args.out)
-    if out.parent != Path("") and not out.parent.is_dir():
-        raise BadInput(f"folder '{out.parent}' of --out does not exist")
+    _check_out_file(out, '"B1"', "a bench.json written by couplersim bench", args.force)
     argv = ["--out", args.out]
     if args.quick:
         argv.append("--quick")
@@ -622,6 +638,7 @@ def build_parser() -> argparse.ArgumentParser:
         ["couplersim schema", "couplersim schema --out scenario.schema.json"],
     )
     sch.add_argument("--out", metavar="FILE", help="write the schema to FILE instead of stdout")
+    sch.add_argument("--force", action="store_true", help="replace --out FILE even if it is not a schema written by this command")
     sch.set_defaults(func=_cmd_schema)
 
     ex = _sub(
@@ -647,6 +664,7 @@ def build_parser() -> argparse.ArgumentParser:
         ["couplersim paper-table", "couplersim paper-table --out paper-table.md"],
     )
     pt.add_argument("--out", metavar="FILE", help="write the table to FILE")
+    pt.add_argument("--force", action="store_true", help="replace --out FILE even if it is not a table written by this command")
     pt.set_defaults(func=_cmd_paper_table)
 
     be = _sub(
@@ -668,6 +686,7 @@ def build_parser() -> argparse.ArgumentParser:
         ],
     )
     be.add_argument("--out", metavar="FILE", default="bench.json", help="JSON output file (default: bench.json)")
+    be.add_argument("--force", action="store_true", help="replace --out FILE even if it is not a bench.json written by this command")
     be.add_argument("--quick", action="store_true", help="small and fast (a smoke test): one run each, 0.2 s of the heavy collision, B3 10 and 100 cars, B4 20 runs")
     be.add_argument("--repeat", type=_count, metavar="N", help="timed runs per case, the median is reported (default 3; --quick: 1)")
     be.add_argument("--runs", type=_count, metavar="N", help="size of the B4 batch (default 1000; --quick: 20)")

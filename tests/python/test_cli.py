@@ -50,3 +50,18 @@ def test_console_script_installed() -> None:
         pytest.skip("the couplersim console script is not installed in this environment")
     p = subprocess.run([str(exe), "example", "--help"], capture_output=True, text=True, timeout=60)
     assert p.returncode == 0 and "--speed-kmh" in p.stdout
+
+
+def test_single_file_outputs_do_not_replace_a_users_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # schema, paper-table and bench --out FILE replaced any existing file
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my notes\n")
+    for argv in (["schema"], ["paper-table"], ["bench", "--quick"]):
+        assert cli.main([*argv, "--out", str(notes)]) == cli.EXIT_BAD_INPUT, argv
+        assert "exists and is not" in capsys.readouterr().err and notes.read_text() == "my notes\n"
+    assert cli.main(["schema", "--out", str(tmp_path)]) == cli.EXIT_BAD_INPUT  # a folder
+    # an earlier output of the command is replaced; anything else with --force
+    schema = tmp_path / "s.json"
+    assert cli.main(["schema", "--out", str(schema)]) == cli.EXIT_OK
+    assert cli.main(["schema", "--out", str(schema)]) == cli.EXIT_OK
+    assert cli.main(["schema", "--out", str(notes), "--force"]) == cli.EXIT_OK and '"$schema"' in notes.read_text()
