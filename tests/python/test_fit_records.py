@@ -24,6 +24,13 @@ def _header_index(lines: list[str]) -> int:
     return next(i for i, l in enumerate(lines) if l and not l.startswith("#"))
 
 
+def _map_column(lines: list[str], col: int, fn) -> list[str]:  # type: ignore[no-untyped-def]
+    """The record's lines with the text of column ``col`` of every data row replaced by
+    ``fn(text)``."""
+    h = _header_index(lines)
+    return lines[: h + 1] + [",".join(fn(c) if i == col else c for i, c in enumerate(l.split(","))) for l in lines[h + 1:]]
+
+
 def test_good_record() -> None:
     r = F.read_record(GOOD)
     assert r.mass == 20500.0 and abs(r.impact_speed - 2.3 / 3.6) < 1e-12
@@ -91,13 +98,7 @@ def test_gap_in_sampling(tmp_path: Path) -> None:
 
 def test_reversed_force_sign_is_named_and_can_be_declared(tmp_path: Path) -> None:
     def flip(lines: list[str]) -> list[str]:
-        h = _header_index(lines)
-        out = lines[:h + 1]
-        for l in lines[h + 1:]:
-            c = l.split(",")
-            c[1] = f"{-float(c[1]):.2f}"
-            out.append(",".join(c))
-        return out
+        return _map_column(lines, 1, lambda c: f"{-float(c):.2f}")
 
     p = _edit(tmp_path, flip)
     with pytest.raises(ScenarioError, match="force_sign = -1") as e:
@@ -166,11 +167,7 @@ def test_energy_balance_catches_a_wrong_unit(tmp_path: Path, edit, why: str) -> 
 
 
 def test_a_dead_displacement_channel_is_named(tmp_path: Path) -> None:
-    def fn(lines: list[str]) -> list[str]:
-        h = _header_index(lines)
-        return lines[: h + 1] + [",".join(c if i != 2 else "0.600" for i, c in enumerate(l.split(","))) for l in lines[h + 1:]]
-
-    p = _edit(tmp_path, fn)
+    p = _edit(tmp_path, lambda lines: _map_column(lines, 2, lambda c: "0.600"))
     with pytest.raises(ScenarioError, match="energy balance") as e:
         F.read_record(p)
     assert str(p) in str(e.value) and "is 0 J, 0 x the kinetic energy" in str(e.value)
@@ -183,13 +180,7 @@ def _synth_with_displacement(tmp_path: Path, fn, offset: float = 0.0) -> Path:  
     s = synth.Sensors(displacement_offset=offset)
     p = synth.synthesize(synth.RigTest("rubber_buffer", 20.5e3, 2.3 / 3.6, 0.14, 4000.0, s),
                          Library(env=False).node("rubber_buffer"), tmp_path, 1)
-    lines = p.read_text().splitlines()
-    h = _header_index(lines)
-    out = lines[: h + 1]
-    for l in lines[h + 1:]:
-        c = l.split(",")
-        c[2] = f"{fn(float(c[2])):.3f}"
-        out.append(",".join(c))
+    out = _map_column(p.read_text().splitlines(), 2, lambda c: f"{fn(float(c)):.3f}")
     p.write_text("\n".join(out) + "\n")
     return p
 

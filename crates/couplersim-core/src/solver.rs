@@ -622,10 +622,8 @@ fn commit(
                 let limit = fr.static_mu * car.mass * m.gravity;
                 let fc = end.car_accel[j] * car.mass - end.friction_force[j];
                 if fc.abs() <= limit {
-                    let v = y_new[lay.v + j];
                     // the speed left over from the located crossing is taken by the brake
-                    y_new[lay.w_fric + j] += 0.5 * car.mass * v * v;
-                    y_new[lay.v + j] = 0.0;
+                    brake_to_rest(m, lay, j, y_new);
                     new = Mode::Stuck;
                 } else {
                     new = Mode::Slip(if fc > 0.0 { 1 } else { -1 });
@@ -653,15 +651,20 @@ fn commit(
 /// when a sliding car sticks (see [`commit`]). Whether any car was stopped.
 fn stop_stuck_cars(m: &Model, lay: &Layout, hist: &History, end: &Scratch, y_new: &mut [f64]) -> bool {
     let mut stopped = false;
-    for (j, car) in m.cars.iter().enumerate() {
-        let v = y_new[lay.v + j];
-        if hist.modes[j] == Mode::Stuck && end.modes[j] == Mode::Stuck && v != 0.0 {
-            y_new[lay.w_fric + j] += 0.5 * car.mass * v * v;
-            y_new[lay.v + j] = 0.0;
+    for j in 0..lay.n_cars {
+        if hist.modes[j] == Mode::Stuck && end.modes[j] == Mode::Stuck && y_new[lay.v + j] != 0.0 {
+            brake_to_rest(m, lay, j, y_new);
             stopped = true;
         }
     }
     stopped
+}
+
+/// Car j's brake takes its speed: ½mv² into its friction work, the speed to zero.
+fn brake_to_rest(m: &Model, lay: &Layout, j: usize, y_new: &mut [f64]) {
+    let v = y_new[lay.v + j];
+    y_new[lay.w_fric + j] += 0.5 * m.cars[j].mass * v * v;
+    y_new[lay.v + j] = 0.0;
 }
 
 /// A chain that is not at rest with all its members undeflected (a preloaded rubber buffer in

@@ -664,7 +664,7 @@ impl<'a> Eval<'a> {
         let mut lo = dc[i].0;
         // (the slope there is positive: the member's elastic line, or the falling law of a
         // chain that is stable there)
-        let (mut r_lo, mut slope_lo, _) = self.softening_residual(statics, &bases, i, l, lo, target)?;
+        let (mut r_lo, mut slope_lo, _, df_yield) = self.softening_residual(statics, &bases, i, l, lo, target)?;
         let (x_yield, slope_yield) = (lo, slope_lo);
         let mut snaps = false;
         let mut found = None;
@@ -677,7 +677,7 @@ impl<'a> Eval<'a> {
                 // (beyond the last knot the member's law no longer falls, nor the chain's deflection)
                 if knot.is_finite() { knot } else { lo - r_lo }
             };
-            let (r, slope, _) = self.softening_residual(statics, &bases, i, l, x, target)?;
+            let (r, slope, _, _) = self.softening_residual(statics, &bases, i, l, x, target)?;
             if r >= -tol_r {
                 found = Some((x, r));
                 break;
@@ -686,19 +686,18 @@ impl<'a> Eval<'a> {
             (lo, r_lo, slope_lo) = (x, r, slope);
         }
         let Some((hi, r_hi)) = found else { return Err(self.fail()) };
-        let (x, f) = if self.frozen && snaps && slope_yield > 0.0 {
+        let (x, f, df) = if self.frozen && snaps && slope_yield > 0.0 {
             // in a stage, where the chain would snap, it goes on along its branch, straight
             // from the yield (as a frozen law goes on beyond its range), and the member is
             // marked: the stages of the step taken again up to the snap must not see the force
             // after it (their last one lies just past it), only the step's end does
             self.mark_left(l);
             let x = x_yield + (target - at_yield) / slope_yield;
-            let mut s = h.leaves[l];
-            m.leaves[l].element.trial_prepared(&h.leaves[l], &h.prep[l], x_yield, 0.0, false, &mut s);
-            (x, yield_force + m.leaves[l].element.law_slope(&s) * (x - x_yield))
+            (x, yield_force + df_yield * (x - x_yield), df_yield)
         } else {
             let x = if r_hi <= tol_r { hi } else { self.softening_root(statics, &bases, i, l, target, (lo, hi), tol_r)? };
-            (x, self.softening_residual(statics, &bases, i, l, x, target)?.2)
+            let (_, _, f, df) = self.softening_residual(statics, &bases, i, l, x, target)?;
+            (x, f, df)
         };
         let mut csum = 0.0;
         for (j, &k) in statics.iter().enumerate() {
@@ -707,16 +706,13 @@ impl<'a> Eval<'a> {
                 csum += dc[j].1;
             }
         }
-        let mut s = h.leaves[l];
-        m.leaves[l].element.trial_prepared(&h.leaves[l], &h.prep[l], x, 0.0, false, &mut s);
-        let slope = m.leaves[l].element.law_slope(&s);
-        dc[i] = (x, 1.0 / slope);
-        csum += 1.0 / slope;
+        dc[i] = (x, 1.0 / df);
+        csum += 1.0 / df;
         self.out.series[n] = SeriesMemo { target, slope: csum, lo: f, hi: f };
         if snaps {
             self.out.jump[self.iface] = Some(l);
         }
-        Ok(Some((f, Softened { member: i, bases, compliance: csum, flat: slope == 0.0 })))
+        Ok(Some((f, Softened { member: i, bases, compliance: csum, flat: df == 0.0 })))
     }
 
     /// The trial states of a series solved by [`Eval::softening_force`] at force `f` (`dc`:
@@ -757,7 +753,7 @@ impl<'a> Eval<'a> {
         let mut err = None;
         let root = solve_increasing(
             |x| match self.softening_residual(statics, bases, i, l, x, target) {
-                Ok((r, slope, _)) => (r, slope),
+                Ok((r, slope, _, _)) => (r, slope),
                 Err(e) => {
                     err = Some(e);
                     (0.0, 0.0)
@@ -779,8 +775,9 @@ impl<'a> Eval<'a> {
     }
 
     /// For [`Eval::softening_force`]: where member `i` (leaf `l`) of a series is at deflection
-    /// `x`, the chain's deflection less `target`, its slope in x, and the member's force.
-    fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, l: usize, x: f64, target: f64) -> Result<(f64, f64, f64)> {
+    /// `x`, the chain's deflection less `target`, its slope in x, and the member's force and
+    /// the slope of its law there.
+    fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, l: usize, x: f64, target: f64) -> Result<(f64, f64, f64, f64)> {
         let (el, c) = (&self.m.leaves[l].element, &self.h.leaves[l]);
         let mut s = *c;
         el.trial_prepared(c, &self.h.prep[l], x, 0.0, false, &mut s);
@@ -793,7 +790,7 @@ impl<'a> Eval<'a> {
                 cc += ck;
             }
         }
-        Ok((d - target, 1.0 + cc * df, f))
+        Ok((d - target, 1.0 + cc * df, f, df))
     }
 
     /// Where the series solve of node `n` for total deflection `target` starts, and its
