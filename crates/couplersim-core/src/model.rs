@@ -152,7 +152,8 @@ pub struct Model {
     /// whether node i contains no rate element
     pub node_static: Vec<bool>,
     /// whether node i is a series with a static member whose law can fall somewhere
-    /// ([`Element::can_fall`]: its solve may have to follow that member's deflection)
+    /// ([`Element::can_fall`]), or a parallel group holding one: its solve may have to follow
+    /// that member's deflection
     pub node_softens: Vec<bool>,
     /// number of rate-element deflection states (series chains)
     pub n_rate_states: usize,
@@ -379,8 +380,11 @@ impl Model {
                 Node::Parallel(ids)
             }
         };
+        let can_fall = |k: usize| matches!(self.nodes[k], Node::Leaf(l) if self.leaves[l].element.can_fall());
         let softens = match &node {
-            Node::Series { statics, .. } => statics.iter().any(|&k| matches!(self.nodes[k], Node::Leaf(l) if self.leaves[l].element.can_fall())),
+            Node::Series { statics, .. } => statics.iter().any(|&k| {
+                can_fall(k) || matches!(&self.nodes[k], Node::Parallel(children) if children.iter().any(|&c| can_fall(c)))
+            }),
             _ => false,
         };
         self.nodes.push(node);

@@ -541,7 +541,9 @@ fn leap(last: Option<(f64, f64, f64)>, lo: f64, hi: f64, p: f64, width: f64) -> 
 /// jumped what the chain released, log events, and settle the friction regimes (which may set
 /// a speed to zero). Returns whether the derivative at the new state must be re-evaluated.
 /// `fresh`: the members that broke or triggered at the last commit of a step, kept for the
-/// settles that follow it (a step's commit sets it).
+/// settles that follow it (a step's commit sets it). Events are stamped at `event_time`: the
+/// located switch (the middle of its final bracket) when the step ends just past one, else
+/// the step's end.
 #[allow(clippy::too_many_arguments)]
 fn commit(
     m: &Model,
@@ -550,7 +552,7 @@ fn commit(
     end: &mut Scratch,
     y_old: &[f64],
     y_new: &mut [f64],
-    t_new: f64,
+    event_time: f64,
     settle: bool,
     fresh: &mut Vec<usize>,
     events: &mut Vec<Event>,
@@ -600,14 +602,14 @@ fn commit(
             (flag::SOLID, "solid_contact"),
         ] {
             if new & bit != 0 && old & bit == 0 {
-                events.push(Event { time_s: t_new, kind: kind.into(), location: leaf.name.clone() });
+                events.push(Event { time_s: event_time, kind: kind.into(), location: leaf.name.clone() });
             }
         }
         if leaf.kind == "gap" {
             let closed = end.leaves[l].branch == crate::element::branch::CLOSED;
             let was = hist.leaves[l].branch == crate::element::branch::CLOSED;
             if closed != was {
-                events.push(Event { time_s: t_new, kind: if closed { "contact" } else { "separation" }.into(), location: leaf.name.clone() });
+                events.push(Event { time_s: event_time, kind: if closed { "contact" } else { "separation" }.into(), location: leaf.name.clone() });
             }
         }
     }
@@ -637,7 +639,7 @@ fn commit(
                 Mode::Slip(_) => "car_sliding",
                 Mode::Free => "car_free",
             };
-            events.push(Event { time_s: t_new, kind: kind.into(), location: m.cars[j].name.clone() });
+            events.push(Event { time_s: event_time, kind: kind.into(), location: m.cars[j].name.clone() });
             recompute = true;
         }
         end.modes[j] = new;
@@ -905,6 +907,8 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
+        // where the located switch lies (s from the step start): its events are stamped there
+        let mut switch_at = hs;
         let width = o.event_tol.max(1e-4 * hs);
         let mut from = 0.0;
         while let Some(watch) = switch.take() {
@@ -943,6 +947,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
                 }
             }
             hs = end;
+            switch_at = 0.5 * (before.at + hi.at);
             located = true;
             stats.events_located += 1;
         }
@@ -959,7 +964,8 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         // evaluated again)
         let stopped = stop_stuck_cars(m, &lay, &hist, &st.end, &mut st.y_new);
         let switched = (located || st.end.modes != hist.modes).then(|| Watch::of(m, &hist, &st.end, Some(0.0))).filter(|_| !stopped);
-        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t_new, false, &mut fresh, &mut events) || located || stopped;
+        let event_time = t + switch_at.min(hs);
+        let recompute = commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, event_time, false, &mut fresh, &mut events) || located || stopped;
         t = t_new;
         y.copy_from_slice(&st.y_new);
         if recompute {
@@ -979,7 +985,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
                     break;
                 }
                 st.y_new.copy_from_slice(&y);
-                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, t, true, &mut fresh, &mut events);
+                commit(m, &lay, &mut hist, &mut st.end, &y, &mut st.y_new, event_time, true, &mut fresh, &mut events);
                 y.copy_from_slice(&st.y_new);
             }
         } else {

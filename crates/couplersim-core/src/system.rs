@@ -512,10 +512,21 @@ impl<'a> Eval<'a> {
     }
 
     /// [`Eval::deflection`] of a parallel group (rare: one inside a series): the forward law
-    /// solved for δ.
+    /// solved for δ. Where a member of the group falls ahead, the group's law rises to that
+    /// member's yield and may fall beyond, and a force below the yield would then have a
+    /// second solution beyond it: the law is continued from the yield along the group's
+    /// slope below it (a chain that reaches it is solved by [`Eval::softening_force`]).
     fn parallel_deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
+        let rising_until = self.falls_ahead(n).map(|(_, f_y, _, x_y)| {
+            let eps = 1e-9 * x_y.abs().max(1e-3);
+            (x_y, f_y, (f_y - self.member_law(n, x_y - eps).0) / eps)
+        });
+        let law = |ev: &mut Self, x: f64| match rising_until {
+            Some((x_y, f_y, k)) if x > x_y => Ok(f_y + k * (x - x_y)),
+            _ => ev.force(n, x, 0.0),
+        };
         let r = solve_increasing(
-            |x| match self.force(n, x, 0.0) {
+            |x| match law(self, x) {
                 Ok(g) => (g - f, f64::NAN),
                 Err(_) => (f64::NAN, f64::NAN),
             },
@@ -529,7 +540,7 @@ impl<'a> Eval<'a> {
             return Err(self.fail());
         }
         let eps = 1e-9;
-        let k = (self.force(n, r.x + eps, 0.0)? - self.force(n, r.x, 0.0)?) / eps;
+        let k = (law(self, r.x + eps)? - law(self, r.x)?) / eps;
         Ok((r.x, if k > 0.0 { 1.0 / k } else { f64::INFINITY }))
     }
 
@@ -617,22 +628,18 @@ impl<'a> Eval<'a> {
     fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<(f64, Softened)>> {
         let (m, h) = (self.m, self.h);
         // the member that flows first: the lowest yield, should two fall ahead
-        let mut falling: Option<(usize, usize, f64, &[f64])> = None;
+        let mut falling: Option<(usize, usize, f64, &[f64], f64)> = None;
         for (i, &k) in statics.iter().enumerate() {
-            let Node::Leaf(l) = m.nodes[k] else { continue };
-            if self.frozen && Element::can_freeze(&h.prep[l]) {
-                continue;
-            }
-            if let Some((y, knots)) = m.leaves[l].element.falls_ahead(&h.leaves[l], &h.prep[l]) {
-                if falling.is_none_or(|(_, _, y0, _)| y < y0) {
-                    falling = Some((i, l, y, knots));
+            if let Some((l, y, knots, x_y)) = self.falls_ahead(k) {
+                if falling.is_none_or(|(_, _, y0, _, _)| y < y0) {
+                    falling = Some((i, l, y, knots, x_y));
                 }
             }
         }
-        let Some((i, l, yield_force, knots)) = falling else { return Ok(None) };
+        let Some((i, l, yield_force, knots, x_yield)) = falling else { return Ok(None) };
         let mut at_yield = 0.0;
         for (j, &k) in statics.iter().enumerate() {
-            dc[j] = self.deflection_fast(k, yield_force)?;
+            dc[j] = if j == i { (x_yield, f64::NAN) } else { self.deflection_fast(k, yield_force)? };
             at_yield += dc[j].0;
         }
         let tol_r = 1e-13 + 1e-12 * target.abs();
@@ -664,7 +671,7 @@ impl<'a> Eval<'a> {
         let mut lo = dc[i].0;
         // (the slope there is positive: the member's elastic line, or the falling law of a
         // chain that is stable there)
-        let (mut r_lo, mut slope_lo, _, df_yield) = self.softening_residual(statics, &bases, i, l, lo, target)?;
+        let (mut r_lo, mut slope_lo, _, df_yield) = self.softening_residual(statics, &bases, i, lo, target)?;
         let (x_yield, slope_yield) = (lo, slope_lo);
         let mut snaps = false;
         let mut found = None;
@@ -677,7 +684,7 @@ impl<'a> Eval<'a> {
                 // (beyond the last knot the member's law no longer falls, nor the chain's deflection)
                 if knot.is_finite() { knot } else { lo - r_lo }
             };
-            let (r, slope, _, _) = self.softening_residual(statics, &bases, i, l, x, target)?;
+            let (r, slope, _, _) = self.softening_residual(statics, &bases, i, x, target)?;
             if r >= -tol_r {
                 found = Some((x, r));
                 break;
@@ -695,8 +702,8 @@ impl<'a> Eval<'a> {
             let x = x_yield + (target - at_yield) / slope_yield;
             (x, yield_force + df_yield * (x - x_yield), df_yield)
         } else {
-            let x = if r_hi <= tol_r { hi } else { self.softening_root(statics, &bases, i, l, target, (lo, hi), tol_r)? };
-            let (_, _, f, df) = self.softening_residual(statics, &bases, i, l, x, target)?;
+            let x = if r_hi <= tol_r { hi } else { self.softening_root(statics, &bases, i, target, (lo, hi), tol_r)? };
+            let (_, _, f, df) = self.softening_residual(statics, &bases, i, x, target)?;
             (x, f, df)
         };
         let mut csum = 0.0;
@@ -745,14 +752,70 @@ impl<'a> Eval<'a> {
         }
     }
 
-    /// For [`Eval::softening_force`]: the deflection of member `i` (leaf `l`) in `bracket`
-    /// at which the chain's deflection is `target`.
-    #[allow(clippy::too_many_arguments)]
-    fn softening_root(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, l: usize, target: f64, bracket: (f64, f64), tol_r: f64) -> Result<f64> {
+    /// For [`Eval::softening_force`]: static member `k` of a series (an element, or a parallel
+    /// group of elements) that flows on a falling stretch of its law once the chain's force
+    /// reaches its yield ([`Element::falls_ahead`]): the element that flows (in a group, the
+    /// first to yield), the member's force at its yield, the knots of that element's law (in
+    /// the member's deflection) and the member's deflection at its yield. None where none
+    /// falls ahead; in a stage, an element with a frozen law continues it instead.
+    fn falls_ahead(&self, k: usize) -> Option<(usize, f64, &'a [f64], f64)> {
+        let (m, h) = (self.m, self.h);
+        // an element that falls ahead: its yield force and deflection
+        let leaf = |l: usize| {
+            if self.frozen && Element::can_freeze(&h.prep[l]) {
+                return None;
+            }
+            let el = &m.leaves[l].element;
+            let (y, knots) = el.falls_ahead(&h.leaves[l], &h.prep[l])?;
+            Some((l, y, knots, el.deflection_prepared(&h.leaves[l], &h.prep[l], y).0))
+        };
+        match &m.nodes[k] {
+            &Node::Leaf(l) => leaf(l),
+            Node::Parallel(children) if children.iter().all(|&c| matches!(m.nodes[c], Node::Leaf(_))) => {
+                let first = children.iter().filter_map(|&c| leaf(m.first_leaf(c))).min_by(|a, b| a.3.total_cmp(&b.3))?;
+                let (l, _, knots, x) = first;
+                Some((l, self.member_law(k, x).0, knots, x))
+            }
+            _ => None,
+        }
+    }
+
+    /// For [`Eval::softening_force`]: the force of static member `k` of a series (an element,
+    /// or a parallel group of elements) at deflection `x` on its ordinary law from its
+    /// committed state, and the law's slope there (ahead of it, at a kink).
+    fn member_law(&self, k: usize, x: f64) -> (f64, f64) {
+        let leaf = |l: usize| {
+            let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
+            let mut s = *c;
+            el.trial_prepared(c, k_c, x, 0.0, false, &mut s);
+            let df = if el.can_fall() {
+                el.law_slope(&s)
+            } else {
+                // (the laws that do not fall, in a group: a forward difference)
+                let eps = 1e-9 * x.abs().max(1e-3);
+                let mut ahead = *c;
+                el.trial_prepared(c, k_c, x + eps, 0.0, false, &mut ahead);
+                (ahead.f - s.f) / eps
+            };
+            (s.f, df)
+        };
+        match &self.m.nodes[k] {
+            &Node::Leaf(l) => leaf(l),
+            Node::Parallel(children) => children.iter().fold((0.0, 0.0), |(f, df), &c| {
+                let (fc, dfc) = leaf(self.m.first_leaf(c));
+                (f + fc, df + dfc)
+            }),
+            Node::Series { .. } => unreachable!("a member that falls is an element or a group of them"),
+        }
+    }
+
+    /// For [`Eval::softening_force`]: the deflection of member `i` in `bracket` at which the
+    /// chain's deflection is `target`.
+    fn softening_root(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, target: f64, bracket: (f64, f64), tol_r: f64) -> Result<f64> {
         let (lo, hi) = bracket;
         let mut err = None;
         let root = solve_increasing(
-            |x| match self.softening_residual(statics, bases, i, l, x, target) {
+            |x| match self.softening_residual(statics, bases, i, x, target) {
                 Ok((r, slope, _, _)) => (r, slope),
                 Err(e) => {
                     err = Some(e);
@@ -774,14 +837,11 @@ impl<'a> Eval<'a> {
         Ok(root.x)
     }
 
-    /// For [`Eval::softening_force`]: where member `i` (leaf `l`) of a series is at deflection
-    /// `x`, the chain's deflection less `target`, its slope in x, and the member's force and
-    /// the slope of its law there.
-    fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, l: usize, x: f64, target: f64) -> Result<(f64, f64, f64, f64)> {
-        let (el, c) = (&self.m.leaves[l].element, &self.h.leaves[l]);
-        let mut s = *c;
-        el.trial_prepared(c, &self.h.prep[l], x, 0.0, false, &mut s);
-        let (f, df) = (s.f, el.law_slope(&s));
+    /// For [`Eval::softening_force`]: where member `i` of a series is at deflection `x`, the
+    /// chain's deflection less `target`, its slope in x, and the member's force and the slope
+    /// of its law there.
+    fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, x: f64, target: f64) -> Result<(f64, f64, f64, f64)> {
+        let (f, df) = self.member_law(statics[i], x);
         let (mut d, mut cc) = (x, 0.0);
         for (j, &k) in statics.iter().enumerate() {
             if j != i {

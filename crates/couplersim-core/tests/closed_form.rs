@@ -242,3 +242,32 @@ fn hydraulic_buffer_with_breakaway_matches_ode_solution() {
         assert!(s.max_abs_balance_error < 1e-4, "balance {}", s.max_abs_balance_error);
     }
 }
+
+/// Events are stamped where the switch was located, not at the end of the step that lands
+/// just past it: a shear bolt's fracture and a tube's trigger behind a spring (closed form as
+/// in the shear bolt's test above), at the loose settings of a design study.
+#[test]
+fn events_are_stamped_at_the_located_switch() {
+    let (m, v0, k, trigger): (f64, f64, f64, f64) = (20_000.0, 2.0, 5e7, 1.5e6);
+    let kt: f64 = 1e11;
+    let ks = 1.0 / (1.0 / k + 1.0 / kt);
+    let w = (ks / m).sqrt();
+    let t_switch = (trigger / (v0 * (ks * m).sqrt())).asin() / w;
+    let members = [
+        ("bolt_fractured", el("bolt", ElementKind::ShearBolt { k: kt, shear_force: trigger, free_travel: None, k_end: 1e9 })),
+        ("tube_triggered", el("tube", ElementKind::DeformationTube { k: kt, trigger_force: trigger, plateau_stroke: vec![0.0, 0.2], plateau_force: vec![1.2e6, 1.2e6] })),
+    ];
+    for (kind, member) in members {
+        let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k }), member]));
+        for mut opts in [rk4(2e-3, 0.05), dopri(1e-3, 0.05)] {
+            opts.output_dt = Some(1e-3);
+            let r = run(&spec, &opts).unwrap();
+            let ev = r.events.iter().find(|e| e.kind == kind).expect("the event");
+            // the step's end lies 0.5 µs past the switch (dopri5) or 0.2 µs (RK4, whose
+            // location is 0.2 µs late: its step across the switch, on which it is located, saw
+            // the member give way in its last stages)
+            let tol = if opts.method == Method::Rk4 { 3e-7 } else { 1e-7 };
+            assert!((ev.time_s - t_switch).abs() < tol, "{kind} {:?}: at {} vs {t_switch} s", opts.method, ev.time_s);
+        }
+    }
+}

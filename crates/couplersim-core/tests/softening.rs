@@ -41,8 +41,14 @@ fn figures(r: &SimResult, member: usize) -> (f64, f64) {
     (s.final_kinetic_j, s.elements[member].work_j)
 }
 
+/// A falling tube in parallel with a soft spring: the group's law falls (−233 kN/m).
+fn falling_group() -> NodeSpec {
+    NodeSpec::Parallel(vec![falling_tube(), el("guide", ElementKind::LinearSpring { k: 1e5 })])
+}
+
 /// The massless series against RK4 at a small step and against the joint-mass model at a
-/// small joint mass; every sample of the series carries one force in both members.
+/// small joint mass; every sample of the series carries one force through the falling member
+/// (its elements, save the last) and the spring (the last).
 fn check_against_limits(falling: fn() -> NodeSpec, m: f64, v0: f64, limit: JointLimit, joint_tol: f64) {
     let massless = into_wall(m, v0, NodeSpec::Series(vec![falling(), spring(1e8)]));
     let e0 = 0.5 * m * v0 * v0;
@@ -56,7 +62,7 @@ fn check_against_limits(falling: fn() -> NodeSpec, m: f64, v0: f64, limit: Joint
         // one force through the chain: the falling member's own law agrees with the spring's
         let n = r.elem_names.len();
         for i in 0..r.n_samples() {
-            let (a, b) = (r.elem_force[i * n], r.elem_force[i * n + 1]);
+            let (a, b) = (r.elem_force[i * n..i * n + n - 1].iter().sum::<f64>(), r.elem_force[i * n + n - 1]);
             assert!((a - b).abs() <= 1e-6 * a.abs().max(1e3), "rtol {rtol}, t = {}: {a} N vs {b} N", r.time[i]);
         }
     }
@@ -87,6 +93,18 @@ enum JointLimit {
 #[test]
 fn a_tube_on_a_falling_plateau_in_series_is_the_small_joint_mass_limit() {
     check_against_limits(falling_tube, 80_000.0, 1.5, JointLimit::At(0.625), 2e-5);
+}
+
+/// The same tube in a parallel group whose law falls, in series. The group's deflection was
+/// solved for at the chain's force, which has two solutions below the group's yield: rtol
+/// 1e-3 ended with 22099 J of kinetic energy, RK4 at 10 µs with 20347 J, at 100 µs with
+/// 18792 J. The chain is now solved for the group's deflection beyond its yield, and below
+/// it only the rising part of the group's law is seen. (The joint's ringing makes its
+/// figures converge unevenly: the tube's work 0.6, 7.8, 3.2 and 0.16 J off at 10, 2.5, 0.625
+/// and 0.156 kg.)
+#[test]
+fn a_parallel_group_whose_law_falls_in_series_is_the_small_joint_mass_limit() {
+    check_against_limits(falling_group, 80_000.0, 1.5, JointLimit::At(0.156), 1e-5);
 }
 
 /// A car body past its collapse peak, in series: rtol 1e-3 ended with 9598.5 J of kinetic
