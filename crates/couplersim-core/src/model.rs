@@ -380,17 +380,23 @@ impl Model {
                 Node::Parallel(ids)
             }
         };
-        let can_fall = |k: usize| matches!(self.nodes[k], Node::Leaf(l) if self.leaves[l].element.can_fall());
         let softens = match &node {
-            Node::Series { statics, .. } => statics.iter().any(|&k| {
-                can_fall(k) || matches!(&self.nodes[k], Node::Parallel(children) if children.iter().any(|&c| can_fall(c)))
-            }),
+            Node::Series { statics, .. } => statics.iter().any(|&k| self.node_can_fall(k)),
             _ => false,
         };
         self.nodes.push(node);
         self.node_static.push(spec_is_static(spec));
         self.node_softens.push(softens);
         Ok(self.nodes.len() - 1)
+    }
+
+    /// Whether node `k` holds an element whose law can fall somewhere ([`Element::can_fall`]).
+    fn node_can_fall(&self, k: usize) -> bool {
+        match &self.nodes[k] {
+            Node::Leaf(l) => self.leaves[*l].element.can_fall(),
+            Node::Parallel(children) => children.iter().any(|&c| self.node_can_fall(c)),
+            Node::Series { statics, .. } => statics.iter().any(|&c| self.node_can_fall(c)),
+        }
     }
 
     pub fn n_cars(&self) -> usize {

@@ -58,6 +58,20 @@ pub struct SeriesMemo {
     pub hi: f64,
 }
 
+/// Where a static member of a series starts to flow on a falling stretch of its law
+/// ([`Eval::falls_ahead`]).
+#[derive(Clone, Copy)]
+struct FallingYield<'e> {
+    /// the element that flows
+    leaf: usize,
+    /// the member's force and deflection there
+    force: f64,
+    deflection: f64,
+    /// the knots of the element's law, where they are the member's (none in a series inside
+    /// a group)
+    knots: &'e [f64],
+}
+
 /// How [`Eval::softening_force`] solved a series: the member whose law falls (index in the
 /// series), the others' states at the chain's yield (leaves; none in a stage), the members'
 /// compliance summed, and whether the falling member is on a flat piece (infinite compliance).
@@ -517,10 +531,13 @@ impl<'a> Eval<'a> {
     /// second solution beyond it: the law is continued from the yield along the group's
     /// slope below it (a chain that reaches it is solved by [`Eval::softening_force`]).
     fn parallel_deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
-        let rising_until = self.falls_ahead(n).map(|(_, f_y, _, x_y)| {
-            let eps = 1e-9 * x_y.abs().max(1e-3);
-            (x_y, f_y, (f_y - self.member_law(n, x_y - eps).0) / eps)
-        });
+        let rising_until = match self.falls_ahead(n)? {
+            Some(FallingYield { force: f_y, deflection: x_y, .. }) => {
+                let eps = 1e-9 * x_y.abs().max(1e-3);
+                Some((x_y, f_y, (f_y - self.member_law(n, x_y - eps)?.0) / eps))
+            }
+            None => None,
+        };
         let law = |ev: &mut Self, x: f64| match rising_until {
             Some((x_y, f_y, k)) if x > x_y => Ok(f_y + k * (x - x_y)),
             _ => ev.force(n, x, 0.0),
@@ -628,15 +645,15 @@ impl<'a> Eval<'a> {
     fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<(f64, Softened)>> {
         let (m, h) = (self.m, self.h);
         // the member that flows first: the lowest yield, should two fall ahead
-        let mut falling: Option<(usize, usize, f64, &[f64], f64)> = None;
+        let mut falling: Option<(usize, FallingYield)> = None;
         for (i, &k) in statics.iter().enumerate() {
-            if let Some((l, y, knots, x_y)) = self.falls_ahead(k) {
-                if falling.is_none_or(|(_, _, y0, _, _)| y < y0) {
-                    falling = Some((i, l, y, knots, x_y));
+            if let Some(y) = self.falls_ahead(k)? {
+                if falling.is_none_or(|(_, f)| y.force < f.force) {
+                    falling = Some((i, y));
                 }
             }
         }
-        let Some((i, l, yield_force, knots, x_yield)) = falling else { return Ok(None) };
+        let Some((i, FallingYield { leaf: l, force: yield_force, deflection: x_yield, knots })) = falling else { return Ok(None) };
         let mut at_yield = 0.0;
         for (j, &k) in statics.iter().enumerate() {
             dc[j] = if j == i { (x_yield, f64::NAN) } else { self.deflection_fast(k, yield_force)? };
@@ -753,59 +770,103 @@ impl<'a> Eval<'a> {
     }
 
     /// For [`Eval::softening_force`]: static member `k` of a series (an element, or a parallel
-    /// group of elements) that flows on a falling stretch of its law once the chain's force
-    /// reaches its yield ([`Element::falls_ahead`]): the element that flows (in a group, the
-    /// first to yield), the member's force at its yield, the knots of that element's law (in
-    /// the member's deflection) and the member's deflection at its yield. None where none
-    /// falls ahead; in a stage, an element with a frozen law continues it instead.
-    fn falls_ahead(&self, k: usize) -> Option<(usize, f64, &'a [f64], f64)> {
+    /// group) that flows on a falling stretch of its law once the chain's force reaches its
+    /// yield ([`Element::falls_ahead`]): the element that flows (in a group, the first to
+    /// yield; in a series inside it, the lowest yield), the member's force at its yield, the
+    /// knots of that element's law where they are the member's (an element, or one of a group
+    /// of elements; else none) and the member's deflection at its yield. None where none falls
+    /// ahead; in a stage, an element with a frozen law continues it instead.
+    fn falls_ahead(&mut self, k: usize) -> Result<Option<FallingYield<'a>>> {
         let (m, h) = (self.m, self.h);
-        // an element that falls ahead: its yield force and deflection
-        let leaf = |l: usize| {
-            if self.frozen && Element::can_freeze(&h.prep[l]) {
-                return None;
+        Ok(match &m.nodes[k] {
+            &Node::Leaf(l) => {
+                if self.frozen && Element::can_freeze(&h.prep[l]) {
+                    return Ok(None);
+                }
+                let el = &m.leaves[l].element;
+                el.falls_ahead(&h.leaves[l], &h.prep[l])
+                    .map(|(force, knots)| FallingYield { leaf: l, force, deflection: el.deflection_prepared(&h.leaves[l], &h.prep[l], force).0, knots })
             }
-            let el = &m.leaves[l].element;
-            let (y, knots) = el.falls_ahead(&h.leaves[l], &h.prep[l])?;
-            Some((l, y, knots, el.deflection_prepared(&h.leaves[l], &h.prep[l], y).0))
-        };
-        match &m.nodes[k] {
-            &Node::Leaf(l) => leaf(l),
-            Node::Parallel(children) if children.iter().all(|&c| matches!(m.nodes[c], Node::Leaf(_))) => {
-                let first = children.iter().filter_map(|&c| leaf(m.first_leaf(c))).min_by(|a, b| a.3.total_cmp(&b.3))?;
-                let (l, _, knots, x) = first;
-                Some((l, self.member_law(k, x).0, knots, x))
+            Node::Parallel(children) => {
+                // the first to yield (the members share the group's deflection)
+                let mut first: Option<FallingYield> = None;
+                for &c in children {
+                    if let Some(y) = self.falls_ahead(c)? {
+                        if first.is_none_or(|f| y.deflection < f.deflection) {
+                            first = Some(y);
+                        }
+                    }
+                }
+                match first {
+                    Some(y) => Some(FallingYield { force: self.member_law(k, y.deflection)?.0, ..y }),
+                    None => None,
+                }
             }
-            _ => None,
-        }
+            Node::Series { statics, rates, kinematic } if rates.is_empty() && kinematic.is_none() => {
+                // the lowest yield; the others' deflections at its force
+                let mut first: Option<(usize, FallingYield)> = None;
+                for (i, &c) in statics.iter().enumerate() {
+                    if let Some(y) = self.falls_ahead(c)? {
+                        if first.is_none_or(|(_, f)| y.force < f.force) {
+                            first = Some((i, y));
+                        }
+                    }
+                }
+                match first {
+                    Some((i, y)) => {
+                        let mut d = y.deflection;
+                        for (j, &c) in statics.iter().enumerate() {
+                            if j != i {
+                                d += self.deflection(c, y.force)?.0;
+                            }
+                        }
+                        Some(FallingYield { deflection: d, knots: &[], ..y })
+                    }
+                    None => None,
+                }
+            }
+            Node::Series { .. } => None,
+        })
     }
 
     /// For [`Eval::softening_force`]: the force of static member `k` of a series (an element,
-    /// or a parallel group of elements) at deflection `x` on its ordinary law from its
-    /// committed state, and the law's slope there (ahead of it, at a kink).
-    fn member_law(&self, k: usize, x: f64) -> (f64, f64) {
-        let leaf = |l: usize| {
-            let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
-            let mut s = *c;
-            el.trial_prepared(c, k_c, x, 0.0, false, &mut s);
-            let df = if el.can_fall() {
-                el.law_slope(&s)
-            } else {
-                // (the laws that do not fall, in a group: a forward difference)
-                let eps = 1e-9 * x.abs().max(1e-3);
-                let mut ahead = *c;
-                el.trial_prepared(c, k_c, x + eps, 0.0, false, &mut ahead);
-                (ahead.f - s.f) / eps
-            };
-            (s.f, df)
-        };
+    /// or a parallel group) at deflection `x` on its ordinary law from its committed state,
+    /// and the law's slope there (ahead of it, at a kink).
+    fn member_law(&mut self, k: usize, x: f64) -> Result<(f64, f64)> {
         match &self.m.nodes[k] {
-            &Node::Leaf(l) => leaf(l),
-            Node::Parallel(children) => children.iter().fold((0.0, 0.0), |(f, df), &c| {
-                let (fc, dfc) = leaf(self.m.first_leaf(c));
-                (f + fc, df + dfc)
-            }),
-            Node::Series { .. } => unreachable!("a member that falls is an element or a group of them"),
+            &Node::Leaf(l) => {
+                let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
+                let mut s = *c;
+                el.trial_prepared(c, k_c, x, 0.0, false, &mut s);
+                let df = if el.can_fall() {
+                    el.law_slope(&s)
+                } else {
+                    // (the laws that do not fall, in a group: a forward difference)
+                    let eps = 1e-9 * x.abs().max(1e-3);
+                    let mut ahead = *c;
+                    el.trial_prepared(c, k_c, x + eps, 0.0, false, &mut ahead);
+                    (ahead.f - s.f) / eps
+                };
+                Ok((s.f, df))
+            }
+            Node::Parallel(children) => {
+                let (mut f, mut df) = (0.0, 0.0);
+                for &c in children.iter() {
+                    let (fc, dfc) = self.member_law(c, x)?;
+                    f += fc;
+                    df += dfc;
+                }
+                Ok((f, df))
+            }
+            Node::Series { .. } => {
+                // a series in a group: its own solve, and a forward difference (trial points:
+                // neither marks nor snaps are theirs)
+                let (marking, jump) = (std::mem::replace(&mut self.marking, false), self.out.jump[self.iface]);
+                let eps = 1e-9 * x.abs().max(1e-3);
+                let solved = self.force(k, x, 0.0).and_then(|f| Ok((f, (self.force(k, x + eps, 0.0)? - f) / eps)));
+                (self.marking, self.out.jump[self.iface]) = (marking, jump);
+                solved
+            }
         }
     }
 
@@ -841,7 +902,7 @@ impl<'a> Eval<'a> {
     /// chain's deflection less `target`, its slope in x, and the member's force and the slope
     /// of its law there.
     fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, x: f64, target: f64) -> Result<(f64, f64, f64, f64)> {
-        let (f, df) = self.member_law(statics[i], x);
+        let (f, df) = self.member_law(statics[i], x)?;
         let (mut d, mut cc) = (x, 0.0);
         for (j, &k) in statics.iter().enumerate() {
             if j != i {

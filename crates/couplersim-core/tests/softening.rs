@@ -46,10 +46,15 @@ fn falling_group() -> NodeSpec {
     NodeSpec::Parallel(vec![falling_tube(), el("guide", ElementKind::LinearSpring { k: 1e5 })])
 }
 
+/// The same with a stiff spring in series with the tube, inside the group.
+fn falling_group_of_series() -> NodeSpec {
+    NodeSpec::Parallel(vec![NodeSpec::Series(vec![falling_tube(), el("stiff", ElementKind::LinearSpring { k: 1e9 })]), el("guide", ElementKind::LinearSpring { k: 1e5 })])
+}
+
 /// The massless series against RK4 at a small step and against the joint-mass model at a
 /// small joint mass; every sample of the series carries one force through the falling member
-/// (its elements, save the last) and the spring (the last).
-fn check_against_limits(falling: fn() -> NodeSpec, m: f64, v0: f64, limit: JointLimit, joint_tol: f64) {
+/// (the sum of the forces of its elements `through`) and the spring (the last element).
+fn check_against_limits(falling: fn() -> NodeSpec, through: &[usize], m: f64, v0: f64, limit: JointLimit, joint_tol: f64) {
     let massless = into_wall(m, v0, NodeSpec::Series(vec![falling(), spring(1e8)]));
     let e0 = 0.5 * m * v0 * v0;
     let reference = run(&massless, &rk4(1e-5, 1.0)).unwrap();
@@ -62,7 +67,7 @@ fn check_against_limits(falling: fn() -> NodeSpec, m: f64, v0: f64, limit: Joint
         // one force through the chain: the falling member's own law agrees with the spring's
         let n = r.elem_names.len();
         for i in 0..r.n_samples() {
-            let (a, b) = (r.elem_force[i * n..i * n + n - 1].iter().sum::<f64>(), r.elem_force[i * n + n - 1]);
+            let (a, b) = (through.iter().map(|&k| r.elem_force[i * n + k]).sum::<f64>(), r.elem_force[i * n + n - 1]);
             assert!((a - b).abs() <= 1e-6 * a.abs().max(1e3), "rtol {rtol}, t = {}: {a} N vs {b} N", r.time[i]);
         }
     }
@@ -92,7 +97,7 @@ enum JointLimit {
 /// (23627.6 J against 23905.2 J), the tube's work 336 J high.
 #[test]
 fn a_tube_on_a_falling_plateau_in_series_is_the_small_joint_mass_limit() {
-    check_against_limits(falling_tube, 80_000.0, 1.5, JointLimit::At(0.625), 2e-5);
+    check_against_limits(falling_tube, &[0], 80_000.0, 1.5, JointLimit::At(0.625), 2e-5);
 }
 
 /// The same tube in a parallel group whose law falls, in series. The group's deflection was
@@ -104,7 +109,17 @@ fn a_tube_on_a_falling_plateau_in_series_is_the_small_joint_mass_limit() {
 /// and 0.156 kg.)
 #[test]
 fn a_parallel_group_whose_law_falls_in_series_is_the_small_joint_mass_limit() {
-    check_against_limits(falling_group, 80_000.0, 1.5, JointLimit::At(0.156), 1e-5);
+    check_against_limits(falling_group, &[0, 1], 80_000.0, 1.5, JointLimit::At(0.156), 1e-5);
+}
+
+/// The same group with a stiff spring behind the tube, inside it. Before, the group was
+/// solved at the chain's force: rtol 1e-3, 1e-6 and 1e-9 ended with 4737, 4811 and 4904 J
+/// of kinetic energy, RK4 at 100 and 10 µs with 5287 and 5295 J; all now with 1427.04 J, and
+/// the joint-mass model at 0.156 kg with 1427.17 J (the tube's work 1.5 J off: the joint's
+/// ringing, 20 J at 0.625 kg).
+#[test]
+fn a_parallel_group_holding_a_falling_series_in_series_is_the_small_joint_mass_limit() {
+    check_against_limits(falling_group_of_series, &[0, 2], 80_000.0, 1.5, JointLimit::At(0.156), 2e-5);
 }
 
 /// A car body past its collapse peak, in series: rtol 1e-3 ended with 9598.5 J of kinetic
@@ -113,7 +128,7 @@ fn a_parallel_group_whose_law_falls_in_series_is_the_small_joint_mass_limit() {
 /// 0.625 kg); extrapolated, it agrees to 0.01 J.
 #[test]
 fn a_car_body_past_its_collapse_peak_in_series_is_the_small_joint_mass_limit() {
-    check_against_limits(peaked_body, 80_000.0, 3.0, JointLimit::Linear(2.5), 1e-6);
+    check_against_limits(peaked_body, &[0], 80_000.0, 3.0, JointLimit::Linear(2.5), 1e-6);
 }
 
 /// A plateau that drops steeply after the trigger, steeper than the spring behind it: the
