@@ -285,8 +285,9 @@ fn energies(m: &Model, lay: &Layout, e0: f64, y: &[f64], sc: &Scratch) -> [f64; 
 #[derive(Debug, Clone)]
 pub(crate) enum Job {
     /// the samples `first..end` of the output grid, strictly inside the step from (t0, y0, f0)
-    /// to (t1, y1, f1), evaluated on the history committed at t0
-    Inside { first: u64, end: u64, t0: f64, t1: f64, y0: Vec<f64>, f0: Vec<f64>, y1: Vec<f64>, f1: Vec<f64>, hist: History },
+    /// to (t1, y1, f1), evaluated on the history committed at t0; whether the step ends just
+    /// past a located switch
+    Inside { first: u64, end: u64, t0: f64, t1: f64, y0: Vec<f64>, f0: Vec<f64>, y1: Vec<f64>, f1: Vec<f64>, hist: History, past_switch: bool },
     /// a sample of a committed state, evaluated in `sc`
     At { t: f64, y: Vec<f64>, sc: Scratch },
 }
@@ -302,6 +303,8 @@ pub(crate) struct Sampler {
     t_end: f64,
     ytmp: Vec<f64>,
     ftmp: Vec<f64>,
+    /// the derivative at the end of a step before the switch it ends just past
+    f_before: Vec<f64>,
     stage: Scratch,
     rhs_evals: u64,
     /// on a thread of its own: the first evaluation that failed (the jobs after it are skipped)
@@ -349,6 +352,7 @@ impl Sampler {
             t_end: o.t_end,
             ytmp: vec![0.0; lay.len],
             ftmp: vec![0.0; lay.len],
+            f_before: vec![0.0; lay.len],
             stage: Scratch::new(m),
             rhs_evals: 0,
             error: None,
@@ -362,9 +366,9 @@ impl Sampler {
             return;
         }
         match job {
-            Job::Inside { first, end, t0, t1, y0, f0, y1, f1, hist } => {
+            Job::Inside { first, end, t0, t1, y0, f0, y1, f1, hist, past_switch } => {
                 hist.ensure_chains(m);
-                if let Err(e) = self.inside(m, lay, hist, *first..*end, *t0, y0, f0, *t1, y1, f1) {
+                if let Err(e) = self.inside(m, lay, hist, *first..*end, *t0, y0, f0, *t1, y1, f1, *past_switch) {
                     self.error = Some(e);
                 }
             }
@@ -375,8 +379,19 @@ impl Sampler {
     /// Record the samples `ks` strictly inside (t0, t1) by cubic Hermite interpolation of the
     /// state; element states there are trials from the history committed at t0.
     #[allow(clippy::too_many_arguments)]
-    fn inside(&mut self, m: &Model, lay: &Layout, hist: &History, ks: std::ops::Range<u64>, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64]) -> Result<()> {
+    fn inside(&mut self, m: &Model, lay: &Layout, hist: &History, ks: std::ops::Range<u64>, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], past_switch: bool) -> Result<()> {
         let h = t1 - t0;
+        // the samples of a step that ends just past a located switch lie before it: their
+        // interpolant ends on the derivative of the laws before the switch (the frozen laws,
+        // as the stages saw them), not after it (where a chain has snapped, its force has
+        // dropped)
+        let f1 = if past_switch {
+            crate::system::rhs_with(m, lay, hist, t1, y1, &mut self.f_before, &mut self.stage, false, true)?;
+            self.rhs_evals += 1;
+            &self.f_before
+        } else {
+            f1
+        };
         for k in ks {
             let ts = sample_time(k, self.dt, self.t_end);
             for (i, x) in self.ytmp.iter_mut().enumerate() {
@@ -618,16 +633,18 @@ impl Recorder {
         }
     }
 
+    /// Whether a sample lies strictly inside (t0, t1) of the step that ends at t1 (see
+    /// [`Recorder::sample_inside`]).
+    pub fn samples_before(&self, t1: f64) -> bool {
+        self.series && self.next_sample_time() < t1 - 1e-12 * t1.abs().max(1.0)
+    }
+
     /// Record the samples strictly inside (t0, t1) (see [`Sampler`]); element states there are
     /// trials from the history committed at t0.
     #[allow(clippy::too_many_arguments)]
-    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64]) -> Result<()> {
-        if !self.series {
-            return Ok(());
-        }
-        let eps = 1e-12 * t1.abs().max(1.0);
+    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], past_switch: bool) -> Result<()> {
         let first = self.next_k;
-        while self.next_sample_time() < t1 - eps {
+        while self.samples_before(t1) {
             self.next_k += 1;
         }
         let end = self.next_k;
@@ -636,7 +653,7 @@ impl Recorder {
         }
         self.last_t = self.sample_time_at(end - 1);
         match &mut self.samples {
-            Samples::Here(s) => s.inside(m, lay, hist, first..end, t0, y0, f0, t1, y1, f1),
+            Samples::Here(s) => s.inside(m, lay, hist, first..end, t0, y0, f0, t1, y1, f1, past_switch),
             Samples::Aside(aside) => {
                 // the buffers of a job done, else new ones
                 let job = match aside.spare() {
@@ -646,9 +663,9 @@ impl Recorder {
                         c.copy_from_slice(y1);
                         d.copy_from_slice(f1);
                         g.copy_from(hist);
-                        Job::Inside { first, end, t0, t1, y0: a, f0: b, y1: c, f1: d, hist: g }
+                        Job::Inside { first, end, t0, t1, y0: a, f0: b, y1: c, f1: d, hist: g, past_switch }
                     }
-                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), hist: hist.for_samples() },
+                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), hist: hist.for_samples(), past_switch },
                 };
                 aside.push(job);
                 Ok(())

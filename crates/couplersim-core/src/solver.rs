@@ -957,7 +957,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         }
         // ---- accept: output samples inside the step (they see the old history)
         let t_new = t + hs;
-        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new)?;
+        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, located)?;
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
         // (a car stopped here moves the forces of the interfaces that push it: all are
@@ -1092,7 +1092,7 @@ mod tests {
         let mut sampler = Sampler::new(&m, &lay, &o, m.initial_energy(), true);
         let rest = vec![0.0; lay.len];
         // the samples at 1 and 2 ms inside a step from 0 to 2.5 ms
-        let job = |y0: &[f64]| Job::Inside { first: 1, end: 3, t0: 0.0, t1: 2.5e-3, y0: y0.to_vec(), f0: rest.clone(), y1: rest.clone(), f1: rest.clone(), hist: hist.clone() };
+        let job = |y0: &[f64]| Job::Inside { first: 1, end: 3, t0: 0.0, t1: 2.5e-3, y0: y0.to_vec(), f0: rest.clone(), y1: rest.clone(), f1: rest.clone(), hist: hist.clone(), past_switch: false };
         sampler.run(&m, &lay, &mut job(&rest));
         assert_eq!(sampler.rows(), 2);
         assert!(sampler.take_error().is_none());

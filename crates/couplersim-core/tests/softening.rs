@@ -231,3 +231,20 @@ fn a_snap_onto_the_end_stop_is_not_seen_by_the_stages_before_it() {
         }
     }
 }
+
+/// The output samples inside the step that ends just past a snap lie before it: their
+/// interpolant ends on the derivative of the laws before the snap. With the one after it
+/// (the chain's force dropped), the largest balance error over the samples, every 1 ms, was
+/// 3.65e-4 at rtol 1e-3 (the committed states' 5e-7); now 5.6e-6 (with a flat plateau the
+/// samples give 5e-6 too).
+#[test]
+fn samples_inside_the_step_that_ends_past_a_snap_keep_the_balance() {
+    let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 8e5, plateau_stroke: vec![0.0, 0.02, 0.1, 0.3], plateau_force: vec![8e5, 1.5e5, 1.5e5, 9e5] });
+    let spec = into_wall(80_000.0, 2.0, NodeSpec::Series(vec![tube, rubber("rubber")]));
+    let mut o = dopri(1e-3, 1.0);
+    o.output_dt = Some(1e-3);
+    let r = run(&spec, &o).unwrap();
+    assert!(r.stats.events_located > 0 && r.n_samples() == 1001);
+    let worst = r.e_balance_error.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+    assert!(worst < 1e-5, "largest balance error over the samples {worst:e}");
+}
