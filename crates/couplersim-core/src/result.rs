@@ -285,9 +285,9 @@ fn energies(m: &Model, lay: &Layout, e0: f64, y: &[f64], sc: &Scratch) -> [f64; 
 #[derive(Debug, Clone)]
 pub(crate) enum Job {
     /// the samples `first..end` of the output grid, strictly inside the step from (t0, y0, f0)
-    /// to (t1, y1, f1), evaluated on the history committed at t0; whether the step ends just
-    /// past a located switch
-    Inside { first: u64, end: u64, t0: f64, t1: f64, y0: Vec<f64>, f0: Vec<f64>, y1: Vec<f64>, f1: Vec<f64>, hist: History, past_switch: bool },
+    /// to (t1, y1, f1) with Dormand–Prince stages `k` (or none), evaluated on the history
+    /// committed at t0; whether the step ends just past a located switch
+    Inside { first: u64, end: u64, t0: f64, t1: f64, y0: Vec<f64>, f0: Vec<f64>, y1: Vec<f64>, f1: Vec<f64>, k: Vec<Vec<f64>>, hist: History, past_switch: bool },
     /// a sample of a committed state, evaluated in `sc`
     At { t: f64, y: Vec<f64>, sc: Scratch },
 }
@@ -366,9 +366,9 @@ impl Sampler {
             return;
         }
         match job {
-            Job::Inside { first, end, t0, t1, y0, f0, y1, f1, hist, past_switch } => {
+            Job::Inside { first, end, t0, t1, y0, f0, y1, f1, k, hist, past_switch } => {
                 hist.ensure_chains(m);
-                if let Err(e) = self.inside(m, lay, hist, *first..*end, *t0, y0, f0, *t1, y1, f1, *past_switch) {
+                if let Err(e) = self.inside(m, lay, hist, *first..*end, *t0, y0, f0, *t1, y1, f1, k, *past_switch) {
                     self.error = Some(e);
                 }
             }
@@ -376,10 +376,12 @@ impl Sampler {
         }
     }
 
-    /// Record the samples `ks` strictly inside (t0, t1) by cubic Hermite interpolation of the
-    /// state; element states there are trials from the history committed at t0.
+    /// Record the samples `ks` strictly inside (t0, t1), on the step's Dormand–Prince
+    /// continuous extension (fourth order) where its `stages` are given, else on the cubic
+    /// Hermite interpolant of its ends; element states there are trials from the history
+    /// committed at t0.
     #[allow(clippy::too_many_arguments)]
-    fn inside(&mut self, m: &Model, lay: &Layout, hist: &History, ks: std::ops::Range<u64>, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], past_switch: bool) -> Result<()> {
+    fn inside(&mut self, m: &Model, lay: &Layout, hist: &History, ks: std::ops::Range<u64>, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stages: &[Vec<f64>], past_switch: bool) -> Result<()> {
         let h = t1 - t0;
         // the samples of a step that ends just past a located switch lie before it: their
         // interpolant ends on the derivative of the laws before the switch (the frozen laws,
@@ -394,8 +396,9 @@ impl Sampler {
         };
         for k in ks {
             let ts = sample_time(k, self.dt, self.t_end);
+            let th = (ts - t0) / h;
             for (i, x) in self.ytmp.iter_mut().enumerate() {
-                *x = crate::solver::hermite(i, (ts - t0) / h, h, y0, f0, y1, f1);
+                *x = if stages.is_empty() { crate::solver::hermite(i, th, h, y0, f0, y1, f1) } else { crate::solver::dense_output(i, th, h, y0, y1, stages, f1) };
             }
             rhs(m, lay, hist, ts, &self.ytmp, &mut self.ftmp, &mut self.stage)?;
             self.rhs_evals += 1;
@@ -639,10 +642,11 @@ impl Recorder {
         self.series && self.next_sample_time() < t1 - 1e-12 * t1.abs().max(1.0)
     }
 
-    /// Record the samples strictly inside (t0, t1) (see [`Sampler`]); element states there are
-    /// trials from the history committed at t0.
+    /// Record the samples strictly inside (t0, t1) (see [`Sampler`]) of the step from (y0, f0)
+    /// to (y1, f1) with Dormand–Prince `stages` k[0..6] (or none: the cubic Hermite
+    /// interpolant); element states there are trials from the history committed at t0.
     #[allow(clippy::too_many_arguments)]
-    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], past_switch: bool) -> Result<()> {
+    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stages: &[Vec<f64>], past_switch: bool) -> Result<()> {
         let first = self.next_k;
         while self.samples_before(t1) {
             self.next_k += 1;
@@ -653,19 +657,23 @@ impl Recorder {
         }
         self.last_t = self.sample_time_at(end - 1);
         match &mut self.samples {
-            Samples::Here(s) => s.inside(m, lay, hist, first..end, t0, y0, f0, t1, y1, f1, past_switch),
+            Samples::Here(s) => s.inside(m, lay, hist, first..end, t0, y0, f0, t1, y1, f1, stages, past_switch),
             Samples::Aside(aside) => {
                 // the buffers of a job done, else new ones
                 let job = match aside.spare() {
-                    Some(Job::Inside { y0: mut a, f0: mut b, y1: mut c, f1: mut d, hist: mut g, .. }) => {
+                    Some(Job::Inside { y0: mut a, f0: mut b, y1: mut c, f1: mut d, mut k, hist: mut g, .. }) => {
                         a.copy_from_slice(y0);
                         b.copy_from_slice(f0);
                         c.copy_from_slice(y1);
                         d.copy_from_slice(f1);
+                        k.resize_with(stages.len(), Vec::new);
+                        for (to, from) in k.iter_mut().zip(stages) {
+                            to.clone_from(from);
+                        }
                         g.copy_from(hist);
-                        Job::Inside { first, end, t0, t1, y0: a, f0: b, y1: c, f1: d, hist: g, past_switch }
+                        Job::Inside { first, end, t0, t1, y0: a, f0: b, y1: c, f1: d, k, hist: g, past_switch }
                     }
-                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), hist: hist.for_samples(), past_switch },
+                    _ => Job::Inside { first, end, t0, t1, y0: y0.to_vec(), f0: f0.to_vec(), y1: y1.to_vec(), f1: f1.to_vec(), k: stages.to_vec(), hist: hist.for_samples(), past_switch },
                 };
                 aside.push(job);
                 Ok(())

@@ -907,6 +907,8 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
+        // whether the step's end came from its interpolant (its stages are those of the longer step)
+        let mut end_interpolated = false;
         // where the located switch lies (s from the step start): its events are stamped there
         let mut switch_at = hs;
         let width = o.event_tol.max(1e-4 * hs);
@@ -939,6 +941,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
                 if from_interpolant {
                     st.interpolate(end / hs, hs, &y, &f0, None);
                     std::mem::swap(&mut st.y_new, &mut st.ytmp);
+                    end_interpolated = true;
                     rhs(m, &lay, &hist, t + end, &st.y_new, &mut st.f_new, &mut st.end)?;
                     st.rhs_evals += 1;
                 } else {
@@ -957,7 +960,8 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         }
         // ---- accept: output samples inside the step (they see the old history)
         let t_new = t + hs;
-        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, located)?;
+        let stages: &[Vec<f64>] = if o.method == Method::Dopri5 && !end_interpolated { &st.k[..6] } else { &[] };
+        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, stages, located)?;
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
         // (a car stopped here moves the forces of the interfaces that push it: all are
@@ -1092,7 +1096,7 @@ mod tests {
         let mut sampler = Sampler::new(&m, &lay, &o, m.initial_energy(), true);
         let rest = vec![0.0; lay.len];
         // the samples at 1 and 2 ms inside a step from 0 to 2.5 ms
-        let job = |y0: &[f64]| Job::Inside { first: 1, end: 3, t0: 0.0, t1: 2.5e-3, y0: y0.to_vec(), f0: rest.clone(), y1: rest.clone(), f1: rest.clone(), hist: hist.clone(), past_switch: false };
+        let job = |y0: &[f64]| Job::Inside { first: 1, end: 3, t0: 0.0, t1: 2.5e-3, y0: y0.to_vec(), f0: rest.clone(), y1: rest.clone(), f1: rest.clone(), k: Vec::new(), hist: hist.clone(), past_switch: false };
         sampler.run(&m, &lay, &mut job(&rest));
         assert_eq!(sampler.rows(), 2);
         assert!(sampler.take_error().is_none());
