@@ -543,7 +543,7 @@ fn leap(last: Option<(f64, f64, f64)>, lo: f64, hi: f64, p: f64, width: f64) -> 
 /// `fresh`: the members that broke or triggered at the last commit of a step, kept for the
 /// settles that follow it (a step's commit sets it). Events are stamped at `event_time`: the
 /// located switch (the middle of its final bracket) when the step ends just past one, else
-/// the step's end.
+/// the step's end; the settles that follow a step stamp theirs at the same time.
 #[allow(clippy::too_many_arguments)]
 fn commit(
     m: &Model,

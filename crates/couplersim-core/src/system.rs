@@ -528,13 +528,17 @@ impl<'a> Eval<'a> {
     /// [`Eval::deflection`] of a parallel group (rare: one inside a series): the forward law
     /// solved for δ. Where a member of the group falls ahead, the group's law rises to that
     /// member's yield and may fall beyond, and a force below the yield would then have a
-    /// second solution beyond it: the law is continued from the yield along the group's
-    /// slope below it (a chain that reaches it is solved by [`Eval::softening_force`]).
+    /// second solution beyond it: the law is continued from the yield along a rising line,
+    /// the group's slope just below it (a chain that reaches the yield is solved by
+    /// [`Eval::softening_force`]).
     fn parallel_deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         let rising_until = match self.falls_ahead(n)? {
             Some(FallingYield { force: f_y, deflection: x_y, .. }) => {
-                let eps = 1e-9 * x_y.abs().max(1e-3);
-                Some((x_y, f_y, (f_y - self.member_law(n, x_y - eps)?.0) / eps))
+                // (a step back clear of the band in which a collapsing car body stays on its
+                // curve; any rising line serves, should the law still fall there)
+                let eps = 1e-6 * x_y.abs().max(1e-3);
+                let k = (f_y - self.member_law(n, x_y - eps)?.0) / eps;
+                Some((x_y, f_y, if k > 0.0 { k } else { k.abs().max(1.0) }))
             }
             None => None,
         };
@@ -645,15 +649,7 @@ impl<'a> Eval<'a> {
     fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<(f64, Softened)>> {
         let (m, h) = (self.m, self.h);
         // the member that flows first: the lowest yield, should two fall ahead
-        let mut falling: Option<(usize, FallingYield)> = None;
-        for (i, &k) in statics.iter().enumerate() {
-            if let Some(y) = self.falls_ahead(k)? {
-                if falling.is_none_or(|(_, f)| y.force < f.force) {
-                    falling = Some((i, y));
-                }
-            }
-        }
-        let Some((i, FallingYield { leaf: l, force: yield_force, deflection: x_yield, knots })) = falling else { return Ok(None) };
+        let Some((i, FallingYield { leaf: l, force: yield_force, deflection: x_yield, knots })) = self.first_to_fall(statics)? else { return Ok(None) };
         let mut at_yield = 0.0;
         for (j, &k) in statics.iter().enumerate() {
             dc[j] = if j == i { (x_yield, f64::NAN) } else { self.deflection_fast(k, yield_force)? };
@@ -723,6 +719,11 @@ impl<'a> Eval<'a> {
             let (_, _, f, df) = self.softening_residual(statics, &bases, i, x, target)?;
             (x, f, df)
         };
+        if self.frozen && !matches!(m.nodes[statics[i]], Node::Leaf(_)) {
+            // in a stage, the group's members whose frozen laws have left their range at the
+            // solution are marked (the solve's trial points are not)
+            self.force(statics[i], x, 0.0)?;
+        }
         let mut csum = 0.0;
         for (j, &k) in statics.iter().enumerate() {
             if j != i {
@@ -803,16 +804,8 @@ impl<'a> Eval<'a> {
                 }
             }
             Node::Series { statics, rates, kinematic } if rates.is_empty() && kinematic.is_none() => {
-                // the lowest yield; the others' deflections at its force
-                let mut first: Option<(usize, FallingYield)> = None;
-                for (i, &c) in statics.iter().enumerate() {
-                    if let Some(y) = self.falls_ahead(c)? {
-                        if first.is_none_or(|(_, f)| y.force < f.force) {
-                            first = Some((i, y));
-                        }
-                    }
-                }
-                match first {
+                // the others' deflections at its force
+                match self.first_to_fall(statics)? {
                     Some((i, y)) => {
                         let mut d = y.deflection;
                         for (j, &c) in statics.iter().enumerate() {
@@ -829,20 +822,39 @@ impl<'a> Eval<'a> {
         })
     }
 
+    /// The static member of a series that flows first ([`Eval::falls_ahead`]): the lowest
+    /// yield, should two fall ahead; its index among `statics`.
+    fn first_to_fall(&mut self, statics: &[usize]) -> Result<Option<(usize, FallingYield<'a>)>> {
+        let mut first: Option<(usize, FallingYield)> = None;
+        for (i, &k) in statics.iter().enumerate() {
+            if let Some(y) = self.falls_ahead(k)? {
+                if first.is_none_or(|(_, f)| y.force < f.force) {
+                    first = Some((i, y));
+                }
+            }
+        }
+        Ok(first)
+    }
+
     /// For [`Eval::softening_force`]: the force of static member `k` of a series (an element,
-    /// or a parallel group) at deflection `x` on its ordinary law from its committed state,
-    /// and the law's slope there (ahead of it, at a kink).
+    /// or a parallel group) at deflection `x` on its law from its committed state (in a stage,
+    /// an element's frozen law where it has one, unmarked), and the law's slope there (ahead
+    /// of it, at a kink).
     fn member_law(&mut self, k: usize, x: f64) -> Result<(f64, f64)> {
         match &self.m.nodes[k] {
             &Node::Leaf(l) => {
                 let (el, c, k_c) = (&self.m.leaves[l].element, &self.h.leaves[l], &self.h.prep[l]);
+                let eps = 1e-9 * x.abs().max(1e-3);
+                if let Some(f) = self.frozen.then(|| el.frozen_force(c, k_c, x)).flatten() {
+                    let ahead = el.frozen_force(c, k_c, x + eps).unwrap_or(f);
+                    return Ok((f, (ahead - f) / eps));
+                }
                 let mut s = *c;
                 el.trial_prepared(c, k_c, x, 0.0, false, &mut s);
                 let df = if el.can_fall() {
                     el.law_slope(&s)
                 } else {
                     // (the laws that do not fall, in a group: a forward difference)
-                    let eps = 1e-9 * x.abs().max(1e-3);
                     let mut ahead = *c;
                     el.trial_prepared(c, k_c, x + eps, 0.0, false, &mut ahead);
                     (ahead.f - s.f) / eps

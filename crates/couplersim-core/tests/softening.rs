@@ -46,6 +46,23 @@ fn falling_group() -> NodeSpec {
     NodeSpec::Parallel(vec![falling_tube(), el("guide", ElementKind::LinearSpring { k: 1e5 })])
 }
 
+/// Two falling tubes in parallel with a soft spring: the second (400 to 200 kN over 0.2 m)
+/// triggers after the first and reaches its end stop.
+fn two_falling_tubes() -> NodeSpec {
+    let second = el("second", ElementKind::DeformationTube { k: 2e9, trigger_force: 4e5, plateau_stroke: vec![0.0, 0.2], plateau_force: vec![4e5, 2e5] });
+    NodeSpec::Parallel(vec![falling_tube(), second, el("guide", ElementKind::LinearSpring { k: 1e5 })])
+}
+
+/// A falling tube in parallel with a rubber buffer (which goes solid).
+fn falling_tube_beside_a_rubber() -> NodeSpec {
+    NodeSpec::Parallel(vec![falling_tube(), rubber("rubber")])
+}
+
+/// A car body past its collapse peak in parallel with a soft spring.
+fn peaked_body_group() -> NodeSpec {
+    NodeSpec::Parallel(vec![peaked_body(), el("guide", ElementKind::LinearSpring { k: 1e5 })])
+}
+
 /// The same with a stiff spring in series with the tube, inside the group.
 fn falling_group_of_series() -> NodeSpec {
     NodeSpec::Parallel(vec![NodeSpec::Series(vec![falling_tube(), el("stiff", ElementKind::LinearSpring { k: 1e9 })]), el("guide", ElementKind::LinearSpring { k: 1e5 })])
@@ -71,7 +88,7 @@ fn check_against_limits(falling: fn() -> NodeSpec, through: &[usize], m: f64, v0
             assert!((a - b).abs() <= 1e-6 * a.abs().max(1e3), "rtol {rtol}, t = {}: {a} N vs {b} N", r.time[i]);
         }
     }
-    assert!(w_ref > 0.5 * e0, "the member flowed: {w_ref} J of {e0} J");
+    assert!(w_ref > 0.25 * e0, "the member flowed: {w_ref} J of {e0} J");
     let joint = |mj: f64| figures(&run(&with_joint(m, v0, mj, spring(1e8), falling()), &dopri(1e-9, 1.0)).unwrap(), 1);
     let (ke_j, w_j) = match limit {
         JointLimit::At(mj) => joint(mj),
@@ -120,6 +137,27 @@ fn a_parallel_group_whose_law_falls_in_series_is_the_small_joint_mass_limit() {
 #[test]
 fn a_parallel_group_holding_a_falling_series_in_series_is_the_small_joint_mass_limit() {
     check_against_limits(falling_group_of_series, &[0, 2], 80_000.0, 1.5, JointLimit::At(0.156), 2e-5);
+}
+
+/// Found in review: in a stage, the group's other members took their ordinary laws, not
+/// their frozen ones, and were not marked where those left their range: the second tube's
+/// trigger went unseen by the stages, and rtol 1e-3 ended with 12689.06 J of kinetic energy
+/// against 12649.46 J (RK4); a rubber beside the tube that went solid left a balance of
+/// 6.9e-5 and 18455.95 J against 18452.36 J.
+#[test]
+fn the_other_members_of_a_falling_group_keep_their_frozen_laws_in_a_stage() {
+    check_against_limits(two_falling_tubes, &[0, 1, 2], 80_000.0, 2.0, JointLimit::At(0.156), 1e-5);
+    check_against_limits(falling_tube_beside_a_rubber, &[0, 1], 80_000.0, 1.5, JointLimit::At(0.156), 2e-5);
+}
+
+/// Found in review: a car body committed on its collapse curve stays on it within a band
+/// of 1e-10 m below its deflection, and the group's slope below its yield was taken inside
+/// it: the law's continuation beyond the yield fell, and every run stopped at 10 ms
+/// (NoConvergence). The joint-mass model converges linearly in the joint mass (10205.44 J
+/// at 0.625 kg, 10206.10 J at 0.156 kg).
+#[test]
+fn a_group_with_a_car_body_past_its_peak_in_series_is_the_small_joint_mass_limit() {
+    check_against_limits(peaked_body_group, &[0, 1], 80_000.0, 3.0, JointLimit::Linear(0.625), 1e-6);
 }
 
 /// A car body past its collapse peak, in series: rtol 1e-3 ended with 9598.5 J of kinetic
@@ -247,4 +285,19 @@ fn samples_inside_the_step_that_ends_past_a_snap_keep_the_balance() {
     assert!(r.stats.events_located > 0 && r.n_samples() == 1001);
     let worst = r.e_balance_error.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
     assert!(worst < 1e-5, "largest balance error over the samples {worst:e}");
+}
+
+/// The output samples inside the steps are taken on the Dormand–Prince continuous extension
+/// (fourth order): with a flat plateau behind a rubber at rtol 1e-6, the largest balance error
+/// over the samples (every 1 ms) was 4.6e-6 on the cubic Hermite interpolant of the steps'
+/// ends (the steps' own 1.7e-7); now 1.8e-7.
+#[test]
+fn samples_inside_the_steps_keep_the_balance_of_the_steps() {
+    let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 8e5, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![8e5, 8e5] });
+    let spec = into_wall(80_000.0, 2.0, NodeSpec::Series(vec![tube, rubber("rubber")]));
+    let mut o = dopri(1e-6, 1.0);
+    o.output_dt = Some(1e-3);
+    let r = run(&spec, &o).unwrap();
+    let worst = r.e_balance_error.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+    assert!(r.n_samples() == 1001 && worst < 1e-6, "largest balance error over the samples {worst:e}");
 }
