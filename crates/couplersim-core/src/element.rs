@@ -936,19 +936,35 @@ impl Element {
 
     /// A tube or a car body whose law, loaded on from committed state `c`, falls somewhere
     /// ahead (a falling piece of the plateau, a stretch of the collapse curve past a peak):
-    /// the force at which it flows on from `c` (`k_c` from [`Element::prepare`]) and the
-    /// deflections of its law's knots, ascending (those up to its deflection at that force do
-    /// not matter). Beyond that force its inverse law has no single branch, so a series solves
-    /// for its deflection instead (see `system::Eval::softening_force`). None where the law
-    /// does not fall ahead (also a tube whose plateau falls faster than its elastic line: the
-    /// tube alone snaps there, at a jump of its inverse law).
-    pub fn falls_ahead<'e>(&'e self, c: &LeafState, k_c: &Prepared) -> Option<(f64, &'e [f64])> {
+    /// where it starts to fall, loaded on from `c` (`k_c` from [`Element::prepare`]), its force
+    /// and deflection, and the deflections of its law's knots, ascending (those up to that
+    /// deflection do not matter). Up to that force its inverse law has a single branch (it may
+    /// flow on a rising stretch first); beyond, a series solves for its deflection instead (see
+    /// `system::Eval::softening_force`). None where the law does not fall ahead (also a tube
+    /// whose plateau falls faster than its elastic line: the tube alone snaps there, at a jump
+    /// of its inverse law).
+    pub fn falls_ahead<'e>(&'e self, c: &LeafState, k_c: &Prepared) -> Option<(f64, f64, &'e [f64])> {
+        // the law from the deflection at which it flows on: at once, or from the start of
+        // the first falling stretch ahead
+        let from_yield = |law: &'e Table, x_yield: f64| {
+            let x = law.fall_start(x_yield)?;
+            Some(if x == x_yield { (k_c.y, x_yield, law.xs()) } else { (law.eval(x), x, law.xs()) })
+        };
         match self {
-            Element::Tube { plateau, flow: Some(flow), .. } if c.flags & flag::LIMIT == 0 => {
-                let from = if c.flags & flag::TRIGGERED != 0 { c.p } else { 0.0 };
-                (plateau.falls_until() > from).then_some((k_c.y, flow.xs()))
+            Element::Tube { trigger, plateau, flow: Some(flow), .. } if c.flags & flag::LIMIT == 0 => {
+                let triggered = c.flags & flag::TRIGGERED != 0;
+                let from = if triggered { c.p } else { 0.0 };
+                if plateau.falls_until() <= from {
+                    return None;
+                }
+                let x_yield = self.deflection_prepared(c, k_c, k_c.y).0;
+                // (a trigger above the plateau's start drops onto it: the fall starts there)
+                if !triggered && *trigger > plateau.eval(0.0) {
+                    return Some((k_c.y, x_yield, flow.xs()));
+                }
+                from_yield(flow, x_yield)
             }
-            Element::Body { curve, .. } => (curve.falls_until() > c.max_d.max(0.0)).then_some((k_c.y, curve.xs())),
+            Element::Body { curve, .. } if curve.falls_until() > c.max_d.max(0.0) => from_yield(curve, self.deflection_prepared(c, k_c, k_c.y).0),
             _ => None,
         }
     }

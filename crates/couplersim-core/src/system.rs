@@ -58,8 +58,7 @@ pub struct SeriesMemo {
     pub hi: f64,
 }
 
-/// Where a static member of a series starts to flow on a falling stretch of its law
-/// ([`Eval::falls_ahead`]).
+/// Where the law of a static member of a series starts to fall ([`Eval::falls_ahead`]).
 #[derive(Clone, Copy)]
 struct FallingYield<'e> {
     /// the element that flows
@@ -771,12 +770,13 @@ impl<'a> Eval<'a> {
     }
 
     /// For [`Eval::softening_force`]: static member `k` of a series (an element, or a parallel
-    /// group) that flows on a falling stretch of its law once the chain's force reaches its
-    /// yield ([`Element::falls_ahead`]): the element that flows (in a group, the first to
-    /// yield; in a series inside it, the lowest yield), the member's force at its yield, the
-    /// knots of that element's law where they are the member's (an element, or one of a group
-    /// of elements; else none) and the member's deflection at its yield. None where none falls
-    /// ahead; in a stage, an element with a frozen law continues it instead.
+    /// group) whose law falls ahead once the chain's force reaches its yield, the force at
+    /// which the fall starts ([`Element::falls_ahead`]; an element may first flow on a rising
+    /// stretch): the element that falls (in a group, the first to reach that point; in a
+    /// series inside it, the one whose fall starts at the lowest force), the member's force
+    /// and deflection there, and the knots of that element's law where they are the member's
+    /// (an element, or one of a group of elements; else none). None where none falls ahead;
+    /// in a stage, an element with a frozen law continues it instead.
     fn falls_ahead(&mut self, k: usize) -> Result<Option<FallingYield<'a>>> {
         let (m, h) = (self.m, self.h);
         Ok(match &m.nodes[k] {
@@ -784,9 +784,7 @@ impl<'a> Eval<'a> {
                 if self.frozen && Element::can_freeze(&h.prep[l]) {
                     return Ok(None);
                 }
-                let el = &m.leaves[l].element;
-                el.falls_ahead(&h.leaves[l], &h.prep[l])
-                    .map(|(force, knots)| FallingYield { leaf: l, force, deflection: el.deflection_prepared(&h.leaves[l], &h.prep[l], force).0, knots })
+                m.leaves[l].element.falls_ahead(&h.leaves[l], &h.prep[l]).map(|(force, deflection, knots)| FallingYield { leaf: l, force, deflection, knots })
             }
             Node::Parallel(children) => {
                 // the first to yield (the members share the group's deflection)
@@ -822,8 +820,9 @@ impl<'a> Eval<'a> {
         })
     }
 
-    /// The static member of a series that flows first ([`Eval::falls_ahead`]): the lowest
-    /// yield, should two fall ahead; its index among `statics`.
+    /// The static member of a series whose law falls first along the chain's loading path
+    /// ([`Eval::falls_ahead`]): where two fall ahead, the one whose fall starts at the lower
+    /// force (the other's law rises up to there); its index among `statics`.
     fn first_to_fall(&mut self, statics: &[usize]) -> Result<Option<(usize, FallingYield<'a>)>> {
         let mut first: Option<(usize, FallingYield)> = None;
         for (i, &k) in statics.iter().enumerate() {

@@ -249,6 +249,16 @@ impl Table {
         self.falls_until
     }
 
+    /// Where the curve starts to fall at or beyond x0: x0 itself on a falling segment, else
+    /// the first knot beyond which a segment falls; None where none falls ahead.
+    pub fn fall_start(&self, x0: f64) -> Option<f64> {
+        let i = self.seg(x0);
+        if self.k[i] < 0.0 {
+            return Some(x0);
+        }
+        (i + 1..self.k.len()).find(|&j| self.k[j] < 0.0).map(|j| self.x[j])
+    }
+
     /// Does every segment rise (a positive slope)?
     #[inline]
     pub fn is_increasing(&self) -> bool {

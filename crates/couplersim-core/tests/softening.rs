@@ -301,3 +301,41 @@ fn samples_inside_the_steps_keep_the_balance_of_the_steps() {
     let worst = r.e_balance_error.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
     assert!(r.n_samples() == 1001 && worst < 1e-6, "largest balance error over the samples {worst:e}");
 }
+
+/// Two tubes whose plateaus fall, in series: the second yields first (280 kN) but rises to
+/// 360 kN before it falls, past the first one's yield (300 kN, falling at once). The first
+/// falls first along the loading path, and the second unloads from where it flowed to.
+/// Found in review: the chain was solved for the member with the lowest yield, the other's
+/// inverse law above its yield jumped to its end stop, and every run created energy (final
+/// kinetic energy 454.7 kJ from 90 kJ, balance 0.48). Now the members are taken where their
+/// laws start to fall. The joint-mass model converges as the root of the joint mass (3.6 and
+/// 1.75 J off at 0.625 and 0.156 kg: 31.2 J at zero).
+#[test]
+fn the_member_whose_law_falls_first_along_the_loading_path_takes_the_fall() {
+    let first = || el("first", ElementKind::DeformationTube { k: 2e9, trigger_force: 3e5, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![3e5, 2e5] });
+    let second = || el("second", ElementKind::DeformationTube { k: 2e9, trigger_force: 2.8e5, plateau_stroke: vec![0.0, 0.05, 0.3], plateau_force: vec![2.8e5, 3.6e5, 1.5e5] });
+    let spec = into_wall(80_000.0, 1.5, NodeSpec::Series(vec![first(), second(), spring(1e8)]));
+    let e0 = 0.5 * 80_000.0 * 1.5 * 1.5;
+    let works = |r: &SimResult| {
+        let s = r.summary();
+        (s.final_kinetic_j, s.elements[0].work_j, s.elements[1].work_j)
+    };
+    let reference = works(&run(&spec, &rk4(1e-5, 1.0)).unwrap());
+    for rtol in [1e-3, 1e-6] {
+        let r = run(&spec, &dopri(rtol, 1.0)).unwrap();
+        let got = works(&r);
+        assert!(r.summary().max_abs_balance_error < 1e-6, "rtol {rtol}: balance {:e}", r.summary().max_abs_balance_error);
+        assert!((got.0 - reference.0).abs() < 1e-5 * e0 && (got.1 - reference.1).abs() < 1e-5 * e0 && (got.2 - reference.2).abs() < 1e-5 * e0, "rtol {rtol}: {got:?} vs {reference:?}");
+    }
+    // the first tube took the fall: most of the energy
+    assert!(reference.1 > 0.8 * e0 && reference.2 < 0.2 * e0, "{reference:?}");
+    let joint = ModelSpec {
+        name: "joint".into(),
+        gravity: 9.81,
+        cars: vec![car("m", 80_000.0, 1.5), car("joint", 0.156, 1.5)],
+        friction: Default::default(),
+        interfaces: vec![iface("front", "m", "joint", first()), iface("back", "joint", WALL, NodeSpec::Series(vec![second(), spring(1e8)]))],
+    };
+    let j = works(&run(&joint, &dopri(1e-9, 1.0)).unwrap());
+    assert!((j.0 - reference.0).abs() < 3e-5 * e0 && (j.1 - reference.1).abs() < 1e-5 * e0 && (j.2 - reference.2).abs() < 1e-5 * e0, "joint {j:?} vs {reference:?}");
+}
