@@ -636,19 +636,20 @@ impl Recorder {
         }
     }
 
-    /// Whether a sample lies strictly inside (t0, t1) of the step that ends at t1 (see
-    /// [`Recorder::sample_inside`]).
+    /// Whether a sample lies strictly inside (t0, t1) of the step that ends at t1.
     pub fn samples_before(&self, t1: f64) -> bool {
         self.series && self.next_sample_time() < t1 - 1e-12 * t1.abs().max(1.0)
     }
 
-    /// Record the samples strictly inside (t0, t1) (see [`Sampler`]) of the step from (y0, f0)
-    /// to (y1, f1) with Dormand–Prince `stages` k[0..6] (or none: the cubic Hermite
-    /// interpolant); element states there are trials from the history committed at t0.
+    /// Record the samples strictly inside (t0, `upto`) (see [`Sampler`]), the step just taken,
+    /// on the interpolant of the step from (t0, y0, f0) to (t1, y1, f1) with Dormand–Prince
+    /// `stages` k[0..6] (or none: the cubic Hermite interpolant): that step itself, or where
+    /// its end came from the interpolant of a longer one (`t1` > `upto`), that one; element
+    /// states there are trials from the history committed at t0.
     #[allow(clippy::too_many_arguments)]
-    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stages: &[Vec<f64>], past_switch: bool) -> Result<()> {
+    pub fn sample_inside(&mut self, m: &Model, lay: &Layout, hist: &History, upto: f64, t0: f64, y0: &[f64], f0: &[f64], t1: f64, y1: &[f64], f1: &[f64], stages: &[Vec<f64>], past_switch: bool) -> Result<()> {
         let first = self.next_k;
-        while self.samples_before(t1) {
+        while self.samples_before(upto) {
             self.next_k += 1;
         }
         let end = self.next_k;

@@ -907,8 +907,9 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
         }
         let mut located = false;
-        // whether the step's end came from its interpolant (its stages are those of the longer step)
+        // whether the step's end came from its interpolant, and the step that was
         let mut end_interpolated = false;
+        let hs_long = hs;
         // where the located switch lies (s from the step start): its events are stamped there
         let mut switch_at = hs;
         let width = o.event_tol.max(1e-4 * hs);
@@ -960,8 +961,15 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         }
         // ---- accept: output samples inside the step (they see the old history)
         let t_new = t + hs;
-        let stages: &[Vec<f64>] = if o.method == Method::Dopri5 && !end_interpolated { &st.k[..6] } else { &[] };
-        rec.sample_inside(m, &lay, &hist, t, &y, &f0, t_new, &st.y_new, &st.f_new, stages, located)?;
+        // on the step's continuous extension (Dormand–Prince); where its end came from that of
+        // the longer step, that one (whose end is in ytmp, with the end derivative of the laws
+        // before the switch)
+        let stages: &[Vec<f64>] = if o.method == Method::Dopri5 { &st.k[..6] } else { &[] };
+        if end_interpolated {
+            rec.sample_inside(m, &lay, &hist, t_new, t, &y, &f0, t + hs_long, &st.ytmp, &st.f_frozen, stages, false)?;
+        } else {
+            rec.sample_inside(m, &lay, &hist, t_new, t, &y, &f0, t_new, &st.y_new, &st.f_new, stages, located)?;
+        }
         // ---- commit
         // the interfaces whose elements or cars switch (the only ones that can settle anew)
         // (a car stopped here moves the forces of the interfaces that push it: all are

@@ -273,8 +273,9 @@ fn a_snap_onto_the_end_stop_is_not_seen_by_the_stages_before_it() {
 /// The output samples inside the step that ends just past a snap lie before it: their
 /// interpolant ends on the derivative of the laws before the snap. With the one after it
 /// (the chain's force dropped), the largest balance error over the samples, every 1 ms, was
-/// 3.65e-4 at rtol 1e-3 (the committed states' 5e-7); now 5.6e-6 (with a flat plateau the
-/// samples give 5e-6 too).
+/// 3.65e-4 at rtol 1e-3; with the one before it 5.6e-6 on the cubic Hermite interpolant, and
+/// now, on the continuous extension of the step the switch was located in, 5.2e-7: that of
+/// the committed states.
 #[test]
 fn samples_inside_the_step_that_ends_past_a_snap_keep_the_balance() {
     let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 8e5, plateau_stroke: vec![0.0, 0.02, 0.1, 0.3], plateau_force: vec![8e5, 1.5e5, 1.5e5, 9e5] });
@@ -284,7 +285,7 @@ fn samples_inside_the_step_that_ends_past_a_snap_keep_the_balance() {
     let r = run(&spec, &o).unwrap();
     assert!(r.stats.events_located > 0 && r.n_samples() == 1001);
     let worst = r.e_balance_error.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
-    assert!(worst < 1e-5, "largest balance error over the samples {worst:e}");
+    assert!(worst < 1e-6, "largest balance error over the samples {worst:e}");
 }
 
 /// The output samples inside the steps are taken on the Dormand–Prince continuous extension
