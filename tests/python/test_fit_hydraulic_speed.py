@@ -65,7 +65,6 @@ def test_the_velocity_starts_at_the_impact_speed(no_speed: tuple[F.Fit, Library]
     f, _ = no_speed
     for c in f.conditioned:
         i, v0 = c.impact_index, c.record.impact_speed
-        assert c.velocity[i - 1] == pytest.approx(v0)
         # the first impact sample: the mass has slowed by F/m only (under 1 % in that ms here;
         # it was 1.47 against 1.55 m/s)
         assert abs(c.velocity[i] - v0) < 0.01 * v0

@@ -152,8 +152,8 @@ pub struct Model {
     /// whether node i contains no rate element
     pub node_static: Vec<bool>,
     /// whether node i is a series with a static member whose law can fall somewhere
-    /// ([`Element::can_fall`]), or a parallel group holding one: its solve may have to follow
-    /// that member's deflection
+    /// ([`Element::can_fall`]), or a group holding one at any depth (`Model::node_can_fall`):
+    /// its solve may have to follow that member's deflection
     pub node_softens: Vec<bool>,
     /// number of rate-element deflection states (series chains)
     pub n_rate_states: usize,

@@ -647,7 +647,7 @@ impl<'a> Eval<'a> {
     /// that has a frozen law continues it instead (it is marked where it leaves its range).
     fn softening_force(&mut self, n: usize, statics: &[usize], target: f64, dc: &mut [(f64, f64)]) -> Result<Option<(f64, Softened)>> {
         let (m, h) = (self.m, self.h);
-        // the member that flows first: the lowest yield, should two fall ahead
+        // the member whose law falls first along the chain's loading path
         let Some((i, FallingYield { leaf: l, force: yield_force, deflection: x_yield, knots })) = self.first_to_fall(statics)? else { return Ok(None) };
         let mut at_yield = 0.0;
         for (j, &k) in statics.iter().enumerate() {
@@ -680,11 +680,11 @@ impl<'a> Eval<'a> {
         // the next knot of the member's law at most; where it falls, on to the next knot. A
         // fall on the way (the chain's deflection has a local maximum, also between knots,
         // where another member's compliance changes) is a snap
-        let mut lo = dc[i].0;
+        let mut lo = x_yield;
         // (the slope there is positive: the member's elastic line, or the falling law of a
         // chain that is stable there)
         let (mut r_lo, mut slope_lo, _, df_yield) = self.softening_residual(statics, &bases, i, lo, target)?;
-        let (x_yield, slope_yield) = (lo, slope_lo);
+        let slope_yield = slope_lo;
         let mut snaps = false;
         let mut found = None;
         for _ in 0..400 {

@@ -88,7 +88,8 @@ fn check_against_limits(falling: fn() -> NodeSpec, through: &[usize], m: f64, v0
             assert!((a - b).abs() <= 1e-6 * a.abs().max(1e3), "rtol {rtol}, t = {}: {a} N vs {b} N", r.time[i]);
         }
     }
-    assert!(w_ref > 0.25 * e0, "the member flowed: {w_ref} J of {e0} J");
+    let absorbed: f64 = through.iter().map(|&k| reference.summary().elements[k].work_j).sum();
+    assert!(absorbed > 0.5 * e0, "the falling member took {absorbed} J of {e0} J");
     let joint = |mj: f64| figures(&run(&with_joint(m, v0, mj, spring(1e8), falling()), &dopri(1e-9, 1.0)).unwrap(), 1);
     let (ke_j, w_j) = match limit {
         JointLimit::At(mj) => joint(mj),

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
-import threading
 from pathlib import Path
 from typing import Any
 
+from .._io import write_texts_atomic
 from ..model import CarBody, DeformationTube, HydraulicBuffer, RubberBuffer
 from ..scenario._toml import dumps_toml
 from .fitting import Fit
@@ -16,24 +16,6 @@ from .fitting import Fit
 def _csv(header: list[str], rows: list[list[float]]) -> str:
     lines = [",".join(header)] + [",".join(f"{v:.10g}" for v in r) for r in rows]
     return "\n".join(lines) + "\n"
-
-
-def _write_both(files: list[tuple[Path, str]]) -> None:
-    """Write the files of an item together: each to a temporary name in its folder, and only
-    when all are written renamed into place; on a failure the temporaries are removed and the
-    old files are left as they were (the item is never half old, half new)."""
-    tmps: list[Path] = []
-    try:
-        for p, text in files:
-            tmp = p.with_name(f".{p.name}.tmp-{os.getpid()}-{threading.get_ident()}")
-            with open(tmp, "x", encoding="utf-8") as fh:  # "x": never write through someone else's file
-                tmps.append(tmp)
-                fh.write(text)
-        for (p, _), tmp in zip(files, tmps):
-            os.replace(tmp, p)
-    finally:
-        for tmp in tmps:
-            tmp.unlink(missing_ok=True)
 
 
 def _clean(v: Any) -> Any:
@@ -103,7 +85,7 @@ def write_component(fit: Fit, out: str | os.PathLike[str], *, validation: Any = 
                          "conditioning": rep["conditioning"], "per_record": rep.get("per_record")}),
     }
     text = dumps_toml(_clean(doc), "couplersim component fitted from rig records (couplersim fit); see docs/fitting.md")
-    _write_both([(csv, table), (out, text)])
+    write_texts_atomic([(csv, table), (out, text)])
     return out
 
 
