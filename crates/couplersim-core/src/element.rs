@@ -969,6 +969,27 @@ impl Element {
         }
     }
 
+    /// The largest deflection up to which the law from committed state `c` rises before it
+    /// jumps down: where an unbroken bolt breaks, or an untriggered tube whose trigger lies
+    /// above its plateau's start triggers. None where the law has no such drop ahead. (Alone,
+    /// or in series, the element's inverse law jumps there; in a parallel group, the group's
+    /// law drops: `system::Eval::parallel_deflection`.)
+    pub fn drops_at(&self, c: &LeafState, k_c: &Prepared) -> Option<f64> {
+        // (the trial law holds while k·(d − p) <= its limit: the last such d)
+        let last_below = |p: f64, k: f64, limit: f64| {
+            let mut x = p + limit / k;
+            while k * (x - p) > limit {
+                x = x.next_down();
+            }
+            x
+        };
+        match self {
+            Element::Bolt { k, fs, .. } if c.flags & flag::BROKEN == 0 => Some(last_below(0.0, *k, *fs)),
+            Element::Tube { k, trigger, plateau, .. } if c.flags & (flag::TRIGGERED | flag::LIMIT) == 0 && *trigger > plateau.eval(0.0) => Some(last_below(c.p, *k, k_c.y)),
+            _ => None,
+        }
+    }
+
     /// Can [`Element::falls_ahead`] find a falling law in some state?
     pub fn can_fall(&self) -> bool {
         match self {

@@ -5,7 +5,7 @@
 //! the rate elements that sit in series chains, and the work quadratures (rate elements,
 //! interfaces, friction per car). Element history lives outside the vector, in the committed
 //! [`History`]; an evaluation reads it and writes trial states into a [`Scratch`].
-use crate::element::{Element, LeafState, Prepared};
+use crate::element::{Element, LeafState, Prepared, BIG};
 use crate::error::{Result, SimError};
 use crate::model::{Model, Node};
 use crate::roots::solve_increasing;
@@ -524,12 +524,18 @@ impl<'a> Eval<'a> {
         }
     }
 
-    /// [`Eval::deflection`] of a parallel group (rare: one inside a series): the forward law
-    /// solved for δ. Where a member of the group falls ahead, the group's law rises to that
-    /// member's yield and may fall beyond, and a force below the yield would then have a
-    /// second solution beyond it: the law is continued from the yield along a rising line,
-    /// the group's slope just below it (a chain that reaches the yield is solved by
-    /// [`Eval::softening_force`]).
+    /// [`Eval::deflection`] of a parallel group (rare: one inside a series): the first
+    /// deflection at which its forward law reaches `f`, and the compliance there.
+    ///
+    /// The law may jump down where a member's law does (a bolt that breaks, a tube that
+    /// triggers above its plateau: [`Eval::next_drop`]). Between two such drops it rises, and
+    /// `f` is sought on the first piece whose top reaches it: past a peak the deflection jumps,
+    /// as a single bolt's does (to `BIG` where the law never reaches `f`).
+    ///
+    /// Where a member of the group falls ahead, the group's law rises to that member's yield and
+    /// may fall beyond, and a force below the yield would then have a second solution beyond
+    /// it: the law is continued from the yield along a rising line, the group's slope just
+    /// below it (a chain that reaches the yield is solved by [`Eval::softening_force`]).
     fn parallel_deflection(&mut self, n: usize, f: f64) -> Result<(f64, f64)> {
         let rising_until = match self.falls_ahead(n)? {
             Some(FallingYield { force: f_y, deflection: x_y, .. }) => {
@@ -545,23 +551,74 @@ impl<'a> Eval<'a> {
             Some((x_y, f_y, k)) if x > x_y => Ok(f_y + k * (x - x_y)),
             _ => ev.force(n, x, 0.0),
         };
+        // the piece (lo, top] between two drops on which the law first reaches f, with the
+        // law just past lo and at top
+        let mut lo: Option<(f64, f64)> = None;
+        let mut peak;
+        loop {
+            let above = lo.map_or(f64::NEG_INFINITY, |(x, _)| x);
+            let top = self.next_drop(n, above).filter(|&x| rising_until.is_none_or(|(x_y, ..)| x < x_y));
+            peak = match top {
+                Some(x) => Some((x, law(self, x)?)),
+                None => None,
+            };
+            match peak {
+                Some((x, f_top)) if f > f_top => lo = Some((x, law(self, x.next_up())?)),
+                _ => break,
+            }
+        }
+        // outside the piece, rising lines on from its ends guide the solve (any slope: the
+        // solution lies inside)
+        let piece = |ev: &mut Self, x: f64| match (lo, peak) {
+            (Some((x_lo, f_lo)), _) if x <= x_lo => Ok(f_lo + (x - x_lo) * 1e9),
+            (_, Some((x_top, f_top))) if x > x_top => Ok(f_top + (x - x_top) * 1e9),
+            _ => law(ev, x),
+        };
         let r = solve_increasing(
-            |x| match law(self, x) {
+            |x| match piece(self, x) {
                 Ok(g) => (g - f, f64::NAN),
                 Err(_) => (f64::NAN, f64::NAN),
             },
-            0.0,
+            lo.map_or(0.0, |(x, _)| x),
             1e-3,
             1e-9 * f.abs().max(1e3),
             1e-13,
             None,
         );
         if !r.converged {
-            return Err(self.fail());
+            // the law may never reach f: bolts broken without an end stop, or a tension
+            // that broken bolts do not take (as a single bolt's inverse law, ±BIG)
+            return match (piece(self, r.x)? - f).partial_cmp(&0.0) {
+                Some(std::cmp::Ordering::Less) => Ok((BIG, f64::INFINITY)),
+                Some(std::cmp::Ordering::Greater) => Ok((-BIG, f64::INFINITY)),
+                _ => Err(self.fail()),
+            };
         }
-        let eps = 1e-9;
-        let k = (law(self, r.x + eps)? - law(self, r.x)?) / eps;
+        // (the slope on the piece: behind the solution where its top lies ahead)
+        let eps = if peak.is_some_and(|(x_top, _)| r.x + 1e-9 > x_top) { -1e-9 } else { 1e-9 };
+        let k = (piece(self, r.x + eps)? - piece(self, r.x)?) / eps;
         Ok((r.x, if k > 0.0 { 1.0 / k } else { f64::INFINITY }))
+    }
+
+    /// The smallest deflection above `above` at which the law of a member of parallel group
+    /// `n` drops ([`Element::drops_at`]: its members that are single elements; in a stage, an
+    /// element with a frozen law continues it instead).
+    fn next_drop(&self, n: usize, above: f64) -> Option<f64> {
+        let Node::Parallel(children) = &self.m.nodes[n] else { return None };
+        let mut next: Option<f64> = None;
+        for &c in children.iter() {
+            if let Node::Leaf(l) = self.m.nodes[c] {
+                if self.frozen && Element::can_freeze(&self.h.prep[l]) {
+                    continue;
+                }
+                if let Some(x) = self.m.leaves[l].element.drops_at(&self.h.leaves[l], &self.h.prep[l]) {
+                    if x > above && next.is_none_or(|y| x < y) {
+                        next = Some(x);
+                    }
+                }
+            }
+        }
+        next
     }
 
     /// The common force of the static members of a series whose total deflection is `target`,

@@ -218,6 +218,108 @@ fn shear_bolt_fracture_time_and_release() {
     }
 }
 
+/// Two shear bolts side by side (a parallel group), in series with a contact spring k. Both
+/// stretch together (2·k_b) until the weaker breaks at 2·F_1, at t1 as in the single bolt's
+/// test. If the other holds the chain's force there (F_2 ≥ 2·F_1), the car goes on against
+/// k_s2 = 1/(1/k + 1/k_b), F = k_s2·D, until it breaks at D2 = F_2/k_s2; else it breaks at
+/// once. The car then runs freely at the speed it has left. Where the bolts' free travel is
+/// shorter than the spring's deflection, the chain snaps onto their end stops instead and
+/// keeps the elastic energy E_r of that equilibrium: the car rebounds at
+/// −sqrt(v1² + 2·E_r/m). Below the fracture the chain is elastic and the car rebounds at −v0.
+/// Before the group's law was taken up to its first drop, every run stopped at 8 µs (the
+/// group's deflection solve found no solution where the chain's solve tried forces above the
+/// group's peak).
+#[test]
+fn shear_bolts_side_by_side_break_in_turn() {
+    let (m, k, kb, k_end) = (20_000.0, 5e7, 1e11, 1e9);
+    let ks = 1.0 / (1.0 / k + 1.0 / (2.0 * kb));
+    let ks2 = 1.0 / (1.0 / k + 1.0 / kb);
+    for (v0, f1, f2, travel) in [(2.0, 1.5e6, 1.6e6, None), (4.0, 1.5e6, 1.6e6, None), (4.0, 0.5e6, 1.6e6, None), (4.0, 1.5e6, 1.6e6, Some(0.05))] {
+        let bolt = |name: &str, fs: f64| el(name, ElementKind::ShearBolt { k: kb, shear_force: fs, free_travel: travel, k_end });
+        let group = NodeSpec::Parallel(vec![bolt("weak", f1), bolt("strong", f2)]);
+        let spec = into_wall(m, v0, NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k }), group]));
+        let w = (ks / m).sqrt();
+        let d1 = 2.0 * f1 / ks;
+        let breaks = 0.5 * ks * d1 * d1 < 0.5 * m * v0 * v0;
+        let (t1, v1) = ((2.0 * f1 / (v0 * (ks * m).sqrt())).asin() / w, (v0 * v0 - ks * d1 * d1 / m).sqrt());
+        // the stronger bolt: at once, or where the car has gone on to D2
+        let (t2, v_after) = if f2 < 2.0 * f1 {
+            (t1, v1)
+        } else {
+            let (w2, d2) = ((ks2 / m).sqrt(), f2 / ks2);
+            // D(t) = A·sin(w2·(t − t1) + φ) from D(t1) = d1, D'(t1) = v1
+            let (a, phi) = ((d1 * d1 + (v1 / w2).powi(2)).sqrt(), (d1 * w2 / v1).atan());
+            (t1 + ((d2 / a).asin() - phi) / w2, (v1 * v1 - ks2 * (d2 * d2 - d1 * d1) / m).sqrt())
+        };
+        let v_final = match travel {
+            None => v_after,
+            Some(t) => {
+                // the spring's deflection d_s against both end stops (at p_i + t, p_i = F_i/k_b)
+                let stops = [f1 / kb + t, f2 / kb + t];
+                let d_s = k_end * (2.0 * d1 - stops[0] - stops[1]) / (k + 2.0 * k_end);
+                let e_r = 0.5 * k * d_s * d_s + stops.iter().map(|s| 0.5 * k_end * (d1 - d_s - s).powi(2)).sum::<f64>();
+                -(v1 * v1 + 2.0 * e_r / m).sqrt()
+            }
+        };
+        for opts in [rk4(1e-4, 0.2), dopri(1e-8, 0.2), dopri(1e-3, 0.2)] {
+            let r = run(&spec, &opts).unwrap_or_else(|e| panic!("v0 {v0}, {f1} and {f2} N, {:?}: {e}", opts.method));
+            let s = r.summary();
+            let fractures: Vec<(&str, f64)> = r.events.iter().filter(|e| e.kind == "bolt_fractured").map(|e| (e.location.as_str(), e.time_s)).collect();
+            if !breaks {
+                assert!(fractures.is_empty(), "{fractures:?}");
+                assert!(rel(s.cars[0].final_speed_mps, -v0) < 1e-6, "{} vs {}", s.cars[0].final_speed_mps, -v0);
+            } else {
+                assert_eq!(fractures.len(), 2, "{fractures:?}");
+                assert_eq!(fractures[0].0, "wall/weak");
+                assert_eq!(fractures[1].0, "wall/strong");
+                assert!((fractures[0].1 - t1).abs() < 1e-6, "{:?}: {fractures:?} vs {t1}", opts.method);
+                assert!((fractures[1].1 - t2).abs() < 1e-6, "{:?}: {fractures:?} vs {t2}", opts.method);
+                assert!(rel(s.cars[0].final_speed_mps, v_final) < 1e-4, "{:?}: {} vs {v_final}", opts.method, s.cars[0].final_speed_mps);
+            }
+            // (rtol 1e-3: the quadrature of the elastic bounce itself, 1.5e-6)
+            let tol = if opts.rtol > 1e-4 && opts.method == Method::Dopri5 { 1e-5 } else { 1e-6 };
+            assert!(s.max_abs_balance_error < tol, "v0 {v0}, {f1} N, {travel:?}, {:?} rtol {}: balance {:e}", opts.method, opts.rtol, s.max_abs_balance_error);
+        }
+    }
+}
+
+/// A tube whose trigger T lies above its plateau P, beside a guide spring k_g (a parallel
+/// group), in series with a spring k. It triggers where its own force reaches T: the chain's
+/// force is then T·(1 + k_g/k_t), at t1 as in the single bolt's test with
+/// k_s = 1/(1/k + 1/(k_t + k_g)). The chain snaps onto the plateau, where its force is
+/// k_p·(D + P/k_g) with k_p = 1/(1/k + 1/k_g), up to the car's stop at D_max from
+/// ½·m·v1² = ½·k_p·((D_max + P/k_g)² − (D1 + P/k_g)²); the group is then at
+/// x_max = (k_p·(D_max + P/k_g) − P)/k_g. Before the group's law was taken up to its first
+/// drop, the chain's solve found the group's second solution, on the plateau: the tube
+/// triggered at 5.364 ms, at a chain force of 1.072 MN, against 6.407 ms and 1.2006 MN.
+#[test]
+fn a_tube_triggering_above_its_plateau_in_a_group_in_series() {
+    let (m, v0, k, kt, kg, trigger, plateau) = (40_000.0, 2.0, 1e8, 2e9, 1e6, 1.2e6, 1e6);
+    let tube = el("tube", ElementKind::DeformationTube { k: kt, trigger_force: trigger, plateau_stroke: vec![0.0, 0.2], plateau_force: vec![plateau, plateau] });
+    let group = NodeSpec::Parallel(vec![tube, el("guide", ElementKind::LinearSpring { k: kg })]);
+    let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k }), group]));
+    let f_t = trigger * (1.0 + kg / kt);
+    let ks = 1.0 / (1.0 / k + 1.0 / (kt + kg));
+    let (d1, w) = (f_t / ks, (ks / m).sqrt());
+    let t1 = (f_t / (v0 * (ks * m).sqrt())).asin() / w;
+    let v1_sq = v0 * v0 - ks * d1 * d1 / m;
+    let kp = 1.0 / (1.0 / k + 1.0 / kg);
+    let d_max = (m * v1_sq / kp + (d1 + plateau / kg).powi(2)).sqrt() - plateau / kg;
+    let x_max = (kp * (d_max + plateau / kg) - plateau) / kg;
+    for opts in [rk4(1e-5, 0.3), dopri(1e-8, 0.3), dopri(1e-3, 0.3)] {
+        let r = run(&spec, &opts).unwrap();
+        let ev = r.events.iter().find(|e| e.kind == "tube_triggered").expect("the trigger");
+        assert!((ev.time_s - t1).abs() < 1e-6, "{:?}: triggered at {} vs {t1} s", opts.method, ev.time_s);
+        let s = r.summary();
+        let x = s.elements[1].max_deflection_m;
+        assert!(rel(x, x_max) < 1e-5, "{:?} rtol {}: stroke {x} vs {x_max} m", opts.method, opts.rtol);
+        // the chain's peak force is the trigger's (the plateau's peak is lower)
+        assert!(kp * (d_max + plateau / kg) < f_t);
+        assert!(rel(s.elements[0].max_deflection_m, f_t / k) < 1e-6, "{:?}: spring {} vs {} m", opts.method, s.elements[0].max_deflection_m, f_t / k);
+        assert!(s.max_abs_balance_error < 1e-6, "{:?} rtol {}: balance {:e}", opts.method, opts.rtol, s.max_abs_balance_error);
+    }
+}
+
 /// A hydraulic buffer with preload F0 and force F0 + c·v (through a stiff contact): the car
 /// obeys m·v' = −(F0 + c·v) and stops after t_s = (m/c)·ln(1 + c·v0/F0), having stroked
 /// x(t_s) with x(t) = (m/c)(v0 + F0/c)(1 − e^{−ct/m}) − F0·t/c.

@@ -120,25 +120,28 @@ fn a_tube_trigger_is_located_on_the_interpolant() {
 /// The same car, spring and tube, with the tube in parallel with a gap that stays open (it
 /// carries nothing). Inside a parallel group the flowing tube keeps its ordinary law in the
 /// stages: the group's deflection is solved from its force, which the plateau force held at
-/// any deflection would leave without a solution (the run stopped there). The run goes
-/// through, to the stroke of a run at tight tolerances. (It is not the closed form of the
-/// series above: inside the group the tube snaps at the group's fixed deflection, not at the
-/// chain's, a 6e-4 longer stroke.)
+/// any deflection would leave without a solution (the run stopped there). The group is the
+/// tube alone, so the stroke is the closed form of the series above. (Before the group's law
+/// was taken up to its drop at the trigger, the chain's solve found the group's second
+/// solution, against the tube's end stop, and the stroke came out 6e-4 longer.)
 #[test]
 fn a_flowing_tube_in_parallel_keeps_its_ordinary_law() {
-    let (m, v0, k_spring, t_trig, y) = (40_000.0, 3.0, 5e7, 9e5, 8e5);
+    let (m, v0, k_spring, k_tube, t_trig, y) = (40_000.0, 3.0, 5e7, 2e9, 9e5, 8e5);
     let group = NodeSpec::Parallel(vec![tube("tube", t_trig, y, 0.4), el("gap", ElementKind::Gap { gap: 1.0, k: 1e7 })]);
     let spec = into_wall(m, v0, NodeSpec::Series(vec![el("spring", ElementKind::LinearSpring { k: k_spring }), group]));
-    let stroke = |o: &Options| {
-        let r = run(&spec, o).unwrap();
+    let e0 = 0.5 * m * v0 * v0;
+    let c = 1.0 / k_spring + 1.0 / k_tube;
+    let d = e0 - 0.5 * y * y * c;
+    let p = (t_trig - y) * c + (d - 0.5 * (t_trig * t_trig - y * y) * c) / y;
+    let tight = Options { event_tol: 1e-10, ..dopri(1e-10, 0.3) };
+    for (o, tol) in [(dopri_loose(0.3), 1e-5), (tight, 1e-6)] {
+        let r = run(&spec, &o).unwrap();
         assert_eq!(r.events.iter().filter(|e| e.kind == "tube_triggered").count(), 1);
         let s = r.summary();
         assert!(s.max_abs_balance_error < 1e-6, "balance {}", s.max_abs_balance_error);
-        s.elements.iter().find(|e| e.kind == "deformation_tube").unwrap().max_deflection_m
-    };
-    let tight = Options { event_tol: 1e-10, ..dopri(1e-10, 0.3) };
-    let (loose, reference) = (stroke(&dopri_loose(0.3)), stroke(&tight));
-    assert!(rel(loose, reference) < 1e-6, "tube stroke {loose} vs {reference}");
+        let stroke = s.elements.iter().find(|e| e.kind == "deformation_tube").unwrap().max_deflection_m;
+        assert!(rel(stroke, p + y / k_tube) < tol, "rtol {}: tube stroke {stroke} vs {}", o.rtol, p + y / k_tube);
+    }
 }
 
 /// A car into the wall through a rubber buffer that goes solid: the motion turns against the
