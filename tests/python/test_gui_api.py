@@ -572,6 +572,33 @@ def test_a_queued_run_simulates_the_library_it_was_checked_with(client: TestClie
     assert s["interfaces"][0]["peak_force_kN"] == pytest.approx(867.0, rel=1e-6)
 
 
+def test_a_queued_run_does_not_need_its_library_items_any_more(client: TestClient) -> None:
+    # (it was rebuilt from its text and the library before it started, and failed once an
+    # item it used had been deleted)
+    # a rig of the user's own: the intermediate coupler with a tube triggering at 1000 kN
+    tube = client.get("/api/library/intermediate_tube").json()
+    mine = {"kind": tube["kind"], "params": dict(tube["params"], trigger_force_kN=1000.0), "table": tube["table"], "base": "intermediate_tube"}
+    assert client.put("/api/library/my_tube", json=mine).status_code == 200
+    rig = {"kind": "assembly", "structure": {"series": ["rubber_buffer", "my_tube"]}}
+    assert client.put("/api/library/my_rig", json=rig).status_code == 200, client.put("/api/library/my_rig", json=rig).text
+    text = (ROOT / RIG).read_text().replace('rig = "intermediate_coupler"', 'rig = "my_rig"')
+    assert 'rig = "my_rig"' in text
+    long = heavy_doc(client, duration=5.0)
+    long["solver"]["dt_ms"] = 0.01
+    r1 = client.post("/api/runs", json={"doc": long}).json()["id"]
+    rid = client.post("/api/runs", json={"toml": text}).json()["id"]
+    assert client.get(f"/api/runs/{rid}").json()["state"] == "queued"
+    for item in ("my_rig", "my_tube"):
+        assert client.delete(f"/api/library/{item}").status_code in (200, 204)
+    client.post(f"/api/runs/{r1}/cancel")
+    st = wait(client, rid)
+    assert st["state"] == "done", st
+    folder = client.app.state.workdir / "runs" / rid
+    s = json.loads((folder / "results" / "summary.json").read_text())
+    assert s["interfaces"][0]["peak_force_kN"] == pytest.approx(1000.0, rel=1e-6)
+    assert (folder / "results" / "scenario.toml").read_text().endswith(text)
+
+
 def test_saves_do_not_replace_another_item_or_scenario_unasked(client: TestClient) -> None:
     tube = client.get("/api/library/intermediate_tube").json()
     mine = {"kind": tube["kind"], "params": tube["params"], "table": tube["table"], "base": "intermediate_tube", "description": "my tuned tube"}

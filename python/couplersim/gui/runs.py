@@ -1,5 +1,6 @@
 """Runs of the GUI: a folder per run in the workspace (``runs/<id>/``: ``scenario.toml``,
-``status.json``, ``results/`` written by :func:`couplersim.results.write_results`) and a
+``submitted_scenario.json``, the scenario as checked when it was queued; ``status.json``,
+``results/`` written by :func:`couplersim.results.write_results`) and a
 queue worked off in order by worker threads (one by default). Cancelling goes through the
 simulation's progress callback. Runs are read back from disk when the server starts, so a
 page reload or a server restart keeps them."""
@@ -25,6 +26,26 @@ from .scenarios import BadRequest
 RUN_ID_RE = re.compile(r"^[0-9]{8}-[0-9]{6}-[0-9a-f]{6}$")
 STATES = ("queued", "running", "done", "failed", "cancelled")
 FINAL = ("done", "failed", "cancelled")
+
+
+SUBMITTED = "submitted_scenario.json"
+
+
+def _scenario_json(sc: Any) -> str:
+    """A validated scenario as JSON: its model and every other field but its source text
+    (the run folder's ``scenario.toml``)."""
+    fields = {f.name: getattr(sc, f.name) for f in dataclasses.fields(sc) if f.name not in ("model", "source")}
+    return json.dumps({"model": json.loads(sc.model.to_json()), **fields}, indent=1)
+
+
+def _scenario_from_json(text: str, source: str) -> Any:
+    """The scenario :func:`_scenario_json` wrote, with ``source`` as its text."""
+    import couplersim
+    from ..scenario import Scenario
+
+    doc = json.loads(text)
+    model = couplersim.TrainModel.from_json(json.dumps(doc.pop("model")))
+    return Scenario(model=model, source=source, **doc)
 
 
 def _now() -> str:
@@ -109,9 +130,9 @@ class RunStore:
             d = self.dir / rid
             d.mkdir()
             (d / "scenario.toml").write_text(toml_text, encoding="utf-8")
-            # the model as validated now: a queued run must not pick up library edits made
-            # before it starts
-            (d / "submitted_model.json").write_text(scenario.model.to_json(), encoding="utf-8")
+            # the scenario as validated now: a queued run must not pick up library edits (or
+            # deletions) made before it starts
+            (d / SUBMITTED).write_text(_scenario_json(scenario), encoding="utf-8")
             opts = dict(getattr(scenario, "options", None) or {})
             opts.update(options or {})
             st = {
@@ -210,10 +231,11 @@ class RunStore:
         d = self.dir / rid
         t0 = time.monotonic()
         text = (d / "scenario.toml").read_text(encoding="utf-8")
-        sc = loads(text, file=d / "scenario.toml", base_dir=self.dir.parent, library=[self.library_dir])
-        submitted = d / "submitted_model.json"
-        if submitted.is_file():
-            sc = dataclasses.replace(sc, model=couplersim.TrainModel.from_json(submitted.read_text(encoding="utf-8")))
+        if (d / SUBMITTED).is_file():
+            sc = _scenario_from_json((d / SUBMITTED).read_text(encoding="utf-8"), text)
+        else:
+            # (a run queued by an older version, which kept only the scenario's text)
+            sc = loads(text, file=d / "scenario.toml", base_dir=self.dir.parent, library=[self.library_dir])
         opts = dict(sc.options)
         with self._lock:
             opts.update({k: v for k, v in self._status[rid].get("options", {}).items() if k in ("solver", "t_end", "dt", "output_dt", "rtol", "atol")})
