@@ -429,10 +429,9 @@ def _fit_inputs(args: argparse.Namespace) -> list[Path]:
     item with the tables it names."""
     import tomllib
 
-    files: list[Path] = []
-    for r in args.records:
-        p = Path(r)
-        files.extend(sorted(p.glob("*.csv")) if p.is_dir() else [p])
+    from .fit.records import record_files
+
+    files = [f for r in args.records for f in record_files(r)]
     if args.series:
         s = Path(args.series)
         files += [s, s.with_suffix(".csv")]

@@ -230,7 +230,7 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
     # kinetic energy (the shipped records: within 1.1 %). A wrong unit in a header (force_N over
     # kN values, displacement_m over mm) or a wrong mass or speed is off by orders of magnitude
     i_max = i_imp + int(np.argmax(xz[i_imp:]))
-    work = float(np.sum(0.5 * (fz[i_imp + 1:i_max + 1] + fz[i_imp:i_max]) * np.diff(xz[i_imp:i_max + 1])))
+    work = _signal().work(xz[i_imp:i_max + 1], fz[i_imp:i_max + 1])
     ke = 0.5 * float(vals["mass"]) * float(vals["impact_speed"]) ** 2
     if not abs(work - ke) <= ENERGY_TOLERANCE * ke:
         what = ("below zero: the force and the displacement have opposite signs (a sensor's sign?)" if work < 0 else
@@ -260,32 +260,40 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
     return RigRecord(p, t, f, x, v, float(vals["mass"]), float(vals["impact_speed"]), meta, warnings, headers)
 
 
+def _signal() -> Any:
+    """The signal module (imported late: it imports this one)."""
+    from . import signal
+
+    return signal
+
+
 def _pre_impact(f: np.ndarray, x: np.ndarray, fs: float) -> tuple[float, float, int]:
     """The readings of force and displacement at rest (their means before the impact, less the
     2 ms margin of the zero offsets) and the impact sample; zero readings when the record does
     not start before the impact (it is taken as zeroed). The impact is found on the size of the
     force's change, so a reversed load cell finds it too."""
-    from .signal import BASELINE_SAMPLES, impact_index
-
-    i_imp = impact_index(np.abs(f - float(np.median(f[:BASELINE_SAMPLES]))))
-    pre = i_imp - max(1, int(round(0.002 * fs)))
-    if pre < BASELINE_SAMPLES:
+    sig = _signal()
+    i_imp = sig.impact_index(np.abs(f - float(np.median(f[:sig.BASELINE_SAMPLES]))))
+    pre = sig.pre_impact_samples(i_imp, fs)
+    if pre < sig.BASELINE_SAMPLES:
         return 0.0, 0.0, i_imp
     return float(np.mean(f[:pre])), float(np.mean(x[:pre])), i_imp
+
+
+def record_files(path: str | os.PathLike[str]) -> list[Path]:
+    """The record files ``path`` stands for: itself, or a folder's ``*.csv`` files (sorted)."""
+    p = Path(path)
+    return sorted(p.glob("*.csv")) if p.is_dir() else [p]
 
 
 def read_records(paths: list[str | os.PathLike[str]] | tuple[Any, ...]) -> list[RigRecord]:
     """:func:`read_record` of each path; a folder stands for its ``*.csv`` files (sorted)."""
     out: list[RigRecord] = []
     for p in paths:
-        pp = Path(p)
-        if pp.is_dir():
-            files = sorted(pp.glob("*.csv"))
-            if not files:
-                raise ScenarioError(pp, None, reason="the folder holds no .csv record", expected="rig records (*.csv)")
-            out.extend(read_record(f) for f in files)
-        else:
-            out.append(read_record(pp))
+        files = record_files(p)
+        if not files:
+            raise ScenarioError(p, None, reason="the folder holds no .csv record", expected="rig records (*.csv)")
+        out.extend(read_record(f) for f in files)
     if not out:
         raise ScenarioError(None, "records", MISSING, "at least one rig record", reason="no records given")
     return out

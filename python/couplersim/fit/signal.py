@@ -94,6 +94,17 @@ IMPACT_RUN = 3
 BASELINE_SAMPLES = 10
 
 
+def pre_impact_samples(i_imp: int, fs: float) -> int:
+    """How many samples of a record lie before the impact at sample ``i_imp``, less a safety
+    margin of 2 ms: those its zero offsets are taken from."""
+    return max(0, i_imp - max(1, int(round(0.002 * fs))))
+
+
+def work(x: np.ndarray, f: np.ndarray) -> float:
+    """The work of force ``f`` along displacement ``x``, ∫F dx by trapezoids, J."""
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(x)))
+
+
 def impact_index(force: np.ndarray, threshold: float = IMPACT_THRESHOLD) -> int:
     """First sample of the first run of IMPACT_RUN samples whose force rises above the baseline
     (the median of the record's first BASELINE_SAMPLES) by more than ``threshold`` x the peak
@@ -183,9 +194,7 @@ def condition(rec: RigRecord, cutoff_hz: float | None, *, zero: bool = True, spl
     f0 = rec.force.astype(float)
     x0 = rec.displacement.astype(float)
     i_imp = impact_index(f0)
-    # pre-impact: everything before the force rises, less a safety margin of 2 ms
-    margin = max(1, int(round(0.002 * fs)))
-    pre = max(0, i_imp - margin)
+    pre = pre_impact_samples(i_imp, fs)
     report: dict[str, Any] = {"record": rec.name, "sample_rate_hz": round(fs, 3)}
     if zero:
         if pre < min_pre_samples:

@@ -19,17 +19,13 @@ import numpy as np
 
 from .fitting import Fit
 from .rig import RigRun, run_rig
-from .signal import Conditioned, branches
+from .signal import Conditioned, branches, work
 
 
 #: the largest deviation (model against record, any figure of :meth:`Validation.worst`) that
 #: ``couplersim fit`` accepts without --accept-poor-fit. The shipped records fit within 1.3 %;
 #: a wrong unit or mass in a record is off by orders of magnitude (docs/fitting.md)
 DEVIATION_LIMIT = 0.10
-
-
-def _work(x: np.ndarray, f: np.ndarray) -> float:
-    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(x)))
 
 
 def _branch_rms(xr: np.ndarray, fr: np.ndarray, xm: np.ndarray, fm: np.ndarray) -> np.ndarray:
@@ -167,8 +163,8 @@ def validate_fit(fit: Fit, *, plots: str | os.PathLike[str] | None = None) -> Va
             rec.name, rec.impact_speed * 3.6,
             (peak_r / 1e3, float(fm.max()) / 1e3),
             (float(xr[imax]) * 1e3, float(xm.max()) * 1e3),
-            (_work(xr[comp_i], fr[comp_i]) / 1e3, _work(xm[: mi + 1], fm[: mi + 1]) / 1e3),
-            (_work(xr[contact], fr[contact]) / 1e3, _work(xm, fm) / 1e3),
+            (work(xr[comp_i], fr[comp_i]) / 1e3, work(xm[: mi + 1], fm[: mi + 1]) / 1e3),
+            (work(xr[contact], fr[contact]) / 1e3, work(xm, fm) / 1e3),
             rms / 1e3, rms / peak_r, run, c,
         ))
     v = Validation(fit.kind, out)
