@@ -432,9 +432,10 @@ class LibraryStore:
                 opts = {} if cutoff_hz is None else {"cutoff_hz": cutoff_hz}
                 f = fitmod.fit(kind, recs, **opts)
                 v = fitmod.validate_fit(f)
-                if v.poor() and not accept_poor_fit:
+                poor = v.poor()
+                if poor and not accept_poor_fit:
                     raise BadRequest(422, v.poor_message() + "; nothing was saved", fit_report=v.table(),
-                                     poor={k: d if math.isfinite(d) else None for k, d in v.poor().items()})
+                                     poor={k: d if math.isfinite(d) else None for k, d in poor.items()})
                 out = Path(td) / "out" / f"{name}.toml"
                 fitmod.write_component(f, out, validation=v)
             except ScenarioError as e:

@@ -86,6 +86,14 @@ class ItemBody(BaseModel):
 # --------------------------------------------------------------------------- middleware
 
 
+async def _send_json(send: Any, status: int, detail: dict[str, Any], close: bool = False) -> None:
+    """Answer a request from a middleware with ``{"detail": detail}`` (as FastAPI's errors)."""
+    body = json.dumps({"detail": detail}).encode()
+    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+    await send({"type": "http.response.start", "status": status, "headers": headers + ([(b"connection", b"close")] if close else [])})
+    await send({"type": "http.response.body", "body": body})
+
+
 class BodyLimit:
     """Reject request bodies over ``limit`` bytes with 413 before the application sees them."""
 
@@ -129,11 +137,8 @@ class BodyLimit:
         await self.app(scope, replay, send)
 
     async def _reject(self, send: Any, size: int) -> None:
-        body = json.dumps({"detail": {"message": f"request too large: {size} bytes (the limit is {self.limit} bytes, {self.limit // 1024} KiB)",
-                                      "limit_bytes": self.limit}}).encode()
-        await send({"type": "http.response.start", "status": 413,
-                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()), (b"connection", b"close")]})
-        await send({"type": "http.response.body", "body": body})
+        await _send_json(send, 413, {"message": f"request too large: {size} bytes (the limit is {self.limit} bytes, {self.limit // 1024} KiB)",
+                                     "limit_bytes": self.limit}, close=True)
 
 
 class SameOrigin:
@@ -154,11 +159,8 @@ class SameOrigin:
             site = headers.get(b"sec-fetch-site", b"").decode("latin-1")
             foreign = site in ("cross-site", "same-site") or origin == "null" or (origin != "" and urlsplit(origin).netloc != host)
             if foreign:
-                body = json.dumps({"detail": {"message": f"refused: a {scope['method']} request from another site's page (Origin {origin or '-'}, "
-                                              f"Sec-Fetch-Site {site or '-'}); the GUI accepts changes only from its own page"}}).encode()
-                await send({"type": "http.response.start", "status": 403,
-                            "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
-                await send({"type": "http.response.body", "body": body})
+                await _send_json(send, 403, {"message": f"refused: a {scope['method']} request from another site's page (Origin {origin or '-'}, "
+                                             f"Sec-Fetch-Site {site or '-'}); the GUI accepts changes only from its own page"})
                 return
         await self.app(scope, receive, send)
 
