@@ -594,8 +594,13 @@ impl<'a> Eval<'a> {
                 _ => Err(self.fail()),
             };
         }
-        // (the slope on the piece: behind the solution where its top lies ahead)
-        let eps = if peak.is_some_and(|(x_top, _)| r.x + 1e-9 > x_top) { -1e-9 } else { 1e-9 };
+        // (the slope on the piece, however narrow: behind the solution where its top lies ahead)
+        let width = match (lo, peak) {
+            (Some((x_lo, _)), Some((x_top, _))) => x_top - x_lo,
+            _ => f64::INFINITY,
+        };
+        let eps = 1e-9_f64.min(0.25 * width);
+        let eps = if peak.is_some_and(|(x_top, _)| r.x + eps > x_top) { -eps } else { eps };
         let k = (piece(self, r.x + eps)? - piece(self, r.x)?) / eps;
         Ok((r.x, if k > 0.0 { 1.0 / k } else { f64::INFINITY }))
     }
@@ -854,8 +859,12 @@ impl<'a> Eval<'a> {
                     }
                 }
                 match first {
-                    Some(y) => Some(FallingYield { force: self.member_law(k, y.deflection)?.0, ..y }),
-                    None => None,
+                    // (a member whose law drops before it, a bolt that breaks, comes first: the
+                    // group's law is its rising envelope up to there, `parallel_deflection`)
+                    Some(y) if self.next_drop(k, f64::NEG_INFINITY).is_none_or(|x| x >= y.deflection) => {
+                        Some(FallingYield { force: self.member_law(k, y.deflection)?.0, ..y })
+                    }
+                    _ => None,
                 }
             }
             Node::Series { statics, rates, kinematic } if rates.is_empty() && kinematic.is_none() => {

@@ -283,6 +283,36 @@ fn shear_bolts_side_by_side_break_in_turn() {
     }
 }
 
+/// A shear bolt beside a tube whose plateau falls (1 to 0.5 MN over 0.3 m), behind a contact
+/// spring k: the chain is elastic (k_b + k_t) until the bolt breaks at its shear force F_s,
+/// where the group carries F_s·(1 + k_t/k_b), at t as in the single bolt's test. Found in
+/// review: where that force lies above the tube's trigger (1 MN), the chain was solved on the
+/// tube's falling law, with the bolt taken as broken, from the force at which the tube alone
+/// would yield: the bolt "broke" at 10.76 ms, 1.0245 MN (F_s 1.1 MN: 11.92 ms, 1.122 MN; F_s
+/// 1.5 MN: 17.43 ms).
+#[test]
+fn a_bolt_beside_a_falling_tube_breaks_at_its_shear_force() {
+    let (m, v0, k, kb, kt): (f64, f64, f64, f64, f64) = (20_000.0, 2.0, 5e7, 1e11, 2e9);
+    let ks = 1.0 / (1.0 / k + 1.0 / (kb + kt));
+    let w = (ks / m).sqrt();
+    for fs in [0.5e6, 0.9e6, 1.1e6, 1.5e6] {
+        let tube = el("tube", ElementKind::DeformationTube { k: kt, trigger_force: 1e6, plateau_stroke: vec![0.0, 0.3], plateau_force: vec![1e6, 0.5e6] });
+        let bolt = el("bolt", ElementKind::ShearBolt { k: kb, shear_force: fs, free_travel: None, k_end: 1e9 });
+        let spec = into_wall(m, v0, NodeSpec::Series(vec![el("contact", ElementKind::Gap { gap: 0.0, k }), NodeSpec::Parallel(vec![tube, bolt])]));
+        let f_group = fs * (kb + kt) / kb;
+        let t_break = (f_group / (v0 * (ks * m).sqrt())).asin() / w;
+        for opts in [rk4(1e-5, 0.15), dopri(1e-8, 0.15), dopri(1e-3, 0.15)] {
+            let r = run(&spec, &opts).unwrap();
+            let ev = r.events.iter().find(|e| e.kind == "bolt_fractured").expect("the fracture");
+            assert!((ev.time_s - t_break).abs() < 1e-6, "F_s {fs}, {:?} rtol {}: broke at {} vs {t_break} s", opts.method, opts.rtol, ev.time_s);
+            let s = r.summary();
+            // (its last state before the fracture, within the location of the switch: 26 N for 1.5 MN)
+            assert!(rel(s.elements[2].peak_force_n, fs) < 1e-4, "F_s {fs}: the bolt's peak {}", s.elements[2].peak_force_n);
+            assert!(s.max_abs_balance_error < 1e-5, "balance {}", s.max_abs_balance_error);
+        }
+    }
+}
+
 /// A tube whose trigger T lies above its plateau P, beside a guide spring k_g (a parallel
 /// group), in series with a spring k. It triggers where its own force reaches T: the chain's
 /// force is then T·(1 + k_g/k_t), at t1 as in the single bolt's test with
