@@ -129,13 +129,15 @@ pub struct Prepared {
     rub: [RubberPrep; 2],
     /// rubber on a curve: the knots that bound the piece of it holding the committed state
     /// ([`Element::prepare_frozen`]); flowing tube: those of its plateau (and flow curve);
-    /// moving hydraulic buffer: those of its map's strokes
+    /// moving hydraulic buffer: those of its map's strokes; a law that falls there (a car body
+    /// on its collapse curve, a tube flowing on its plateau, neither freezable): those of the
+    /// piece that the stages follow ([`Element::falling_piece_law`])
     piece: (u32, u32),
     /// stroking hydraulic buffer: the knots of its map's velocities that bound the piece
     rows: (u32, u32),
     /// the deflections over which the frozen law equals the ordinary one (widened by the slack
     /// of [`Element::prepare_frozen`]): of a rubber, a straight line, a flowing tube; the
-    /// strokes of a moving hydraulic buffer
+    /// strokes of a moving hydraulic buffer; those of a falling law's piece
     frozen_range: (f64, f64),
     /// moving hydraulic buffer: the stroke rates over which its frozen law is the ordinary one
     /// (with the slack)
@@ -624,6 +626,12 @@ impl Element {
                 p.freezable = true;
             }
         }
+        if let Some((law, kinks, at)) = self.flow_law(c).filter(|_| !p.freezable) {
+            let (lo, hi) = crate::table::kink_piece(kinks.bends(), kinks.seg(at), min_change);
+            p.piece = (lo as u32, hi as u32);
+            // (the stages follow it from the committed state on: only its end matters)
+            p.frozen_range = (f64::NEG_INFINITY, law.xs()[hi] + slack);
+        }
         if let Element::Hydraulic { map, .. } = self {
             if let Some(HydraulicPiece { strokes, rows, rates }) = hydraulic_frozen_law(map, c, min_change) {
                 p.piece = (strokes.0 as u32, strokes.1 as u32);
@@ -988,6 +996,38 @@ impl Element {
             Element::Tube { k, trigger, plateau, .. } if c.flags & (flag::TRIGGERED | flag::LIMIT) == 0 && *trigger > plateau.eval(0.0) => Some(last_below(c.p, *k, k_c.y)),
             _ => None,
         }
+    }
+
+    /// The curve of force over deflection along which a tube flows or a car body collapses in
+    /// state `c`, the table whose knots are its kinks (a tube's plateau: the same knots) and
+    /// where on that table the committed state lies; None in any other regime.
+    fn flow_law(&self, c: &LeafState) -> Option<(&Table, &Table, f64)> {
+        match self {
+            Element::Tube { plateau, flow: Some(flow), .. } if c.branch == branch::PLASTIC && c.flags & flag::LIMIT == 0 => Some((flow, plateau, c.p)),
+            Element::Body { curve, .. } if c.branch == branch::PLASTIC => Some((curve, curve, c.max_d)),
+            _ => None,
+        }
+    }
+
+    /// In the stages of a step, the law of a tube flowing, or of a car body collapsing, where
+    /// it has no frozen law (its piece of curve falls somewhere: a series is then solved for
+    /// its deflection, `system::Eval::softening_force`): its force at deflection `d` and the
+    /// slope there along the piece of its curve between kinks that holds the committed state,
+    /// continued straight beyond (as a frozen law: the stages of the step that ends at the
+    /// next kink must not see the curve bend there, however far past it they reach). None in
+    /// any other state; `falling_piece_holds` tells where it is the ordinary law.
+    pub fn falling_piece_law(&self, c: &LeafState, k_c: &Prepared, d: f64) -> Option<(f64, f64)> {
+        if k_c.freezable {
+            return None;
+        }
+        let (law, ..) = self.flow_law(c)?;
+        Some((law.piece_eval(k_c.piece, d), law.piece_slope(k_c.piece, d)))
+    }
+
+    /// Is [`Element::falling_piece_law`], where there is one, at deflection `d` still the
+    /// ordinary law?
+    pub fn falling_piece_holds(&self, c: &LeafState, k_c: &Prepared, d: f64) -> bool {
+        k_c.freezable || self.flow_law(c).is_none() || d <= k_c.frozen_range.1
     }
 
     /// Can [`Element::falls_ahead`] find a falling law in some state?

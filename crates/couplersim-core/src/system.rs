@@ -780,10 +780,16 @@ impl<'a> Eval<'a> {
             let (_, _, f, df) = self.softening_residual(statics, &bases, i, x, target)?;
             (x, f, df)
         };
-        if self.frozen && !matches!(m.nodes[statics[i]], Node::Leaf(_)) {
-            // in a stage, the group's members whose frozen laws have left their range at the
-            // solution are marked (the solve's trial points are not)
-            self.force(statics[i], x, 0.0)?;
+        match m.nodes[statics[i]] {
+            // in a stage, a member past the end of its piece of law is marked, as the group's
+            // members whose frozen laws have left their range at the solution (the solve's
+            // trial points are not)
+            Node::Leaf(l) if self.frozen && !m.leaves[l].element.falling_piece_holds(&h.leaves[l], &h.prep[l], x) => self.mark_left(l),
+            Node::Leaf(_) => {}
+            _ if self.frozen => {
+                self.force(statics[i], x, 0.0)?;
+            }
+            _ => {}
         }
         let mut csum = 0.0;
         for (j, &k) in statics.iter().enumerate() {
@@ -913,6 +919,9 @@ impl<'a> Eval<'a> {
                 if let Some(f) = self.frozen.then(|| el.frozen_force(c, k_c, x)).flatten() {
                     let ahead = el.frozen_force(c, k_c, x + eps).unwrap_or(f);
                     return Ok((f, (ahead - f) / eps));
+                }
+                if let Some(law) = self.frozen.then(|| el.falling_piece_law(c, k_c, x)).flatten() {
+                    return Ok(law);
                 }
                 let mut s = *c;
                 el.trial_prepared(c, k_c, x, 0.0, false, &mut s);

@@ -207,6 +207,12 @@ impl Table {
         }
     }
 
+    /// The slope of [`Table::piece_eval`] at x (ahead of x at a knot).
+    pub fn piece_slope(&self, piece: (u32, u32), x: f64) -> f64 {
+        let (lo, hi) = (piece.0 as usize, piece.1 as usize);
+        self.k[self.seg(x).clamp(lo, hi - 1)]
+    }
+
     /// Inverse of [`Table::piece_eval`] on a piece whose slopes are all positive (the rest of
     /// the curve may fall): x at y, and dx/dy there.
     pub fn piece_inverse(&self, piece: (u32, u32), y: f64) -> (f64, f64) {

@@ -341,3 +341,29 @@ fn the_member_whose_law_falls_first_along_the_loading_path_takes_the_fall() {
     let j = works(&run(&joint, &dopri(1e-9, 1.0)).unwrap());
     assert!((j.0 - reference.0).abs() < 3e-5 * e0 && (j.1 - reference.1).abs() < 1e-5 * e0 && (j.2 - reference.2).abs() < 1e-5 * e0, "joint {j:?} vs {reference:?}");
 }
+
+/// A car body with two peaks (2 MN at 10 mm, 1.2 MN at 30 mm, 1.6 MN at 50 mm, 1 MN from 80
+/// mm) behind a tube that flowed (1 to 2.5 MN over 0.1 m) and a spring: the body falls from
+/// its first peak to the knot at 30 mm in one step, at which its curve turns up. In the stages
+/// the body follows the piece of its curve it is on, continued straight beyond the knot (the
+/// stages of the step that ends there reach past it). Found in review: they followed the curve
+/// itself, which turns up at the knot, and dopri5 at rtol 1e-3 and 1e-4 (the same steps)
+/// ended with the body's work 7.3 J short of RK4's (254561.31 J against 254568.65 J), the
+/// balance 2.0e-5; now within 0.02 J, balance 2.2e-8.
+#[test]
+fn a_falling_body_in_a_stage_follows_its_piece_of_curve_past_the_next_knot() {
+    let body = el("body", ElementKind::CarBody { crush: vec![0.0, 0.01, 0.03, 0.05, 0.08, 0.4], force: vec![0.0, 2e6, 1.2e6, 1.6e6, 1e6, 1e6] });
+    let tube = el("tube", ElementKind::DeformationTube { k: 2e9, trigger_force: 1e6, plateau_stroke: vec![0.0, 0.1], plateau_force: vec![1e6, 2.5e6] });
+    let spec = into_wall(80_000.0, 3.0, NodeSpec::Series(vec![body, tube, spring(1e8)]));
+    let e0 = 0.5 * 80_000.0 * 3.0 * 3.0;
+    let reference = run(&spec, &rk4(1e-5, 1.0)).unwrap();
+    let (ke_ref, w_ref) = figures(&reference, 0);
+    for rtol in [1e-3, 1e-4] {
+        let r = run(&spec, &dopri(rtol, 1.0)).unwrap();
+        let (ke, w) = figures(&r, 0);
+        assert!(r.summary().max_abs_balance_error < 1e-7, "rtol {rtol}: balance {:e}", r.summary().max_abs_balance_error);
+        assert!((ke - ke_ref).abs() < 1e-7 * e0 && (w - w_ref).abs() < 1e-7 * e0, "rtol {rtol}: KE {ke} vs {ke_ref}, work {w} vs {w_ref} J");
+    }
+    // the body went past its second peak
+    assert!(reference.summary().elements[0].max_deflection_m > 0.05, "{}", reference.summary().elements[0].max_deflection_m);
+}
