@@ -1015,9 +1015,11 @@ impl Element {
     /// slope there along the piece of its curve between kinks that holds the committed state,
     /// continued straight beyond (as a frozen law: the stages of the step that ends at the
     /// next kink must not see the curve bend there, however far past it they reach). None in
-    /// any other state; `falling_piece_holds` tells where it is the ordinary law.
+    /// any other state, and back from the committed deflection; `falling_piece_holds` tells
+    /// where it is the ordinary law.
     pub fn falling_piece_law(&self, c: &LeafState, k_c: &Prepared, d: f64) -> Option<(f64, f64)> {
-        if k_c.freezable {
+        // (back from the committed state the ordinary law unloads: not the piece's)
+        if k_c.freezable || d < c.d {
             return None;
         }
         let (law, ..) = self.flow_law(c)?;

@@ -780,16 +780,24 @@ impl<'a> Eval<'a> {
             let (_, _, f, df) = self.softening_residual(statics, &bases, i, x, target)?;
             (x, f, df)
         };
-        match m.nodes[statics[i]] {
-            // in a stage, a member past the end of its piece of law is marked, as the group's
-            // members whose frozen laws have left their range at the solution (the solve's
-            // trial points are not)
-            Node::Leaf(l) if self.frozen && !m.leaves[l].element.falling_piece_holds(&h.leaves[l], &h.prep[l], x) => self.mark_left(l),
-            Node::Leaf(_) => {}
-            _ if self.frozen => {
+        if self.frozen {
+            // in a stage, an element past the end of its piece of law is marked (the member, or
+            // one in its group), as the group's members whose frozen laws have left their range
+            // at the solution (the solve's trial points are not)
+            let members = match &m.nodes[statics[i]] {
+                Node::Parallel(children) => children.as_slice(),
+                _ => std::slice::from_ref(&statics[i]),
+            };
+            for &c in members {
+                if let Node::Leaf(l) = m.nodes[c] {
+                    if !m.leaves[l].element.falling_piece_holds(&h.leaves[l], &h.prep[l], x) {
+                        self.mark_left(l);
+                    }
+                }
+            }
+            if !matches!(m.nodes[statics[i]], Node::Leaf(_)) {
                 self.force(statics[i], x, 0.0)?;
             }
-            _ => {}
         }
         let mut csum = 0.0;
         for (j, &k) in statics.iter().enumerate() {
