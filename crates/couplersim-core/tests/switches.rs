@@ -134,7 +134,8 @@ fn a_flowing_tube_in_parallel_keeps_its_ordinary_law() {
     let d = e0 - 0.5 * y * y * c;
     let p = (t_trig - y) * c + (d - 0.5 * (t_trig * t_trig - y * y) * c) / y;
     let tight = Options { event_tol: 1e-10, ..dopri(1e-10, 0.3) };
-    for (o, tol) in [(dopri_loose(0.3), 1e-5), (tight, 1e-6)] {
+    // (rtol 1e-3: 1.5e-6 off; 1e-10: 1.6e-7)
+    for (o, tol) in [(dopri_loose(0.3), 5e-6), (tight, 1e-6)] {
         let r = run(&spec, &o).unwrap();
         assert_eq!(r.events.iter().filter(|e| e.kind == "tube_triggered").count(), 1);
         let s = r.summary();
