@@ -234,8 +234,10 @@ class RunStore:
         if (d / SUBMITTED).is_file():
             sc = _scenario_from_json((d / SUBMITTED).read_text(encoding="utf-8"), text)
         else:
-            # (a run queued by an older version, which kept only the scenario's text)
+            # (a run queued by an older version, which kept the scenario's text and its model)
             sc = loads(text, file=d / "scenario.toml", base_dir=self.dir.parent, library=[self.library_dir])
+            if (d / "submitted_model.json").is_file():
+                sc = dataclasses.replace(sc, model=couplersim.TrainModel.from_json((d / "submitted_model.json").read_text(encoding="utf-8")))
         opts = dict(sc.options)
         with self._lock:
             opts.update({k: v for k, v in self._status[rid].get("options", {}).items() if k in ("solver", "t_end", "dt", "output_dt", "rtol", "atol")})
