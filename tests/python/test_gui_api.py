@@ -572,6 +572,25 @@ def test_a_queued_run_simulates_the_library_it_was_checked_with(client: TestClie
     assert s["interfaces"][0]["peak_force_kN"] == pytest.approx(867.0, rel=1e-6)
 
 
+def test_a_run_queued_by_an_older_version_runs_the_model_it_was_checked_with(client: TestClient) -> None:
+    # (older versions kept the scenario's text and submitted_model.json)
+    long = heavy_doc(client, duration=5.0)
+    long["solver"]["dt_ms"] = 0.01
+    r1 = client.post("/api/runs", json={"doc": long}).json()["id"]
+    rid = client.post("/api/runs", json={"toml": (ROOT / RIG).read_text()}).json()["id"]
+    folder = client.app.state.workdir / "runs" / rid
+    submitted = json.loads((folder / "submitted_scenario.json").read_text())
+    (folder / "submitted_model.json").write_text(json.dumps(submitted["model"]))
+    (folder / "submitted_scenario.json").unlink()
+    tube = client.get("/api/library/intermediate_tube").json()
+    body = {"kind": tube["kind"], "params": dict(tube["params"], trigger_force_kN=1000.0), "table": tube["table"], "base": "intermediate_tube"}
+    assert client.put("/api/library/intermediate_tube", json=body).status_code == 200
+    client.post(f"/api/runs/{r1}/cancel")
+    assert wait(client, rid)["state"] == "done"
+    s = json.loads((folder / "results" / "summary.json").read_text())
+    assert s["interfaces"][0]["peak_force_kN"] == pytest.approx(867.0, rel=1e-6)
+
+
 def test_a_queued_run_does_not_need_its_library_items_any_more(client: TestClient) -> None:
     # (it was rebuilt from its text and the library before it started, and failed once an
     # item it used had been deleted)
