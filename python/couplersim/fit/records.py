@@ -38,6 +38,7 @@ import numpy as np
 
 from ..scenario._errors import MISSING, ScenarioError
 from ..scenario._fields import ColumnSpec, Field, Source, parse_toml_text, read_csv, read_table
+from . import signal
 
 #: header keys of a record (the ``# key = value`` lines)
 RECORD_FIELDS: list[Field] = [
@@ -230,7 +231,7 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
     # kinetic energy (the shipped records: within 1.1 %). A wrong unit in a header (force_N over
     # kN values, displacement_m over mm) or a wrong mass or speed is off by orders of magnitude
     i_max = i_imp + int(np.argmax(xz[i_imp:]))
-    work = _signal().work(xz[i_imp:i_max + 1], fz[i_imp:i_max + 1])
+    work = signal.work(xz[i_imp:i_max + 1], fz[i_imp:i_max + 1])
     ke = 0.5 * float(vals["mass"]) * float(vals["impact_speed"]) ** 2
     if not abs(work - ke) <= ENERGY_TOLERANCE * ke:
         what = ("below zero: the force and the displacement have opposite signs (a sensor's sign?)" if work < 0 else
@@ -260,22 +261,14 @@ def read_record(path: str | os.PathLike[str]) -> RigRecord:
     return RigRecord(p, t, f, x, v, float(vals["mass"]), float(vals["impact_speed"]), meta, warnings, headers)
 
 
-def _signal() -> Any:
-    """The signal module (imported late: it imports this one)."""
-    from . import signal
-
-    return signal
-
-
 def _pre_impact(f: np.ndarray, x: np.ndarray, fs: float) -> tuple[float, float, int]:
     """The readings of force and displacement at rest (their means before the impact, less the
     2 ms margin of the zero offsets) and the impact sample; zero readings when the record does
     not start before the impact (it is taken as zeroed). The impact is found on the size of the
     force's change, so a reversed load cell finds it too."""
-    sig = _signal()
-    i_imp = sig.impact_index(np.abs(f - float(np.median(f[:sig.BASELINE_SAMPLES]))))
-    pre = sig.pre_impact_samples(i_imp, fs)
-    if pre < sig.BASELINE_SAMPLES:
+    i_imp = signal.impact_index(np.abs(f - float(np.median(f[:signal.BASELINE_SAMPLES]))))
+    pre = signal.pre_impact_samples(i_imp, fs)
+    if pre < signal.BASELINE_SAMPLES:
         return 0.0, 0.0, i_imp
     return float(np.mean(f[:pre])), float(np.mean(x[:pre])), i_imp
 

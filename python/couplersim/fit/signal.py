@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..scenario._errors import MISSING as MISSING_VALUE
-from .records import RigRecord
+if TYPE_CHECKING:  # (records imports this module)
+    from .records import RigRecord
 
 
 def butter2(cutoff_hz: float, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
