@@ -284,10 +284,15 @@ impl Stepper {
 
     /// After a Dormand–Prince step whose end is in another regime: the end derivative under
     /// the frozen laws, which the stages followed (the ordinary one has switched), for the
-    /// interpolant and the error estimate. Returns the error norm.
+    /// interpolant and the error estimate. Only the `switched` interfaces are evaluated again:
+    /// at the others the end's evaluation holds (as at the end of any step, whose stages
+    /// followed the frozen laws too). Returns the error norm.
     #[allow(clippy::too_many_arguments)]
-    fn freeze_end(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], h: f64) -> Result<f64> {
-        rhs_with(m, lay, hist, t + h, &self.y_new, &mut self.f_frozen, &mut self.stage, false, self.freeze)?;
+    fn freeze_end(&mut self, m: &Model, lay: &Layout, hist: &History, o: &Options, e_scale: f64, t: f64, y: &[f64], h: f64, switched: &[usize]) -> Result<f64> {
+        self.f_frozen.copy_from_slice(&self.f_new);
+        self.stage.iface_force.copy_from_slice(&self.end.iface_force);
+        self.stage.iface_defl.copy_from_slice(&self.end.iface_defl);
+        rhs_part(m, lay, hist, t + h, &self.y_new, &mut self.f_frozen, &mut self.stage, false, Some(switched), self.freeze)?;
         self.rhs_evals += 1;
         self.frozen_end = true;
         Ok(self.error_norm(lay, o, e_scale, y, h, true))
@@ -890,8 +895,8 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         // accurate up to the switch) and no car changed its friction regime
         let from_interpolant = st.freeze
             && switch.as_ref().is_some_and(|w| w.cars.is_empty() && w.leaves.iter().all(|&l| Element::can_freeze(&hist.prep[l])));
-        if from_interpolant {
-            err = st.freeze_end(m, &lay, &hist, o, e_scale, t, &y, hs)?;
+        if let Some(w) = switch.as_ref().filter(|_| from_interpolant) {
+            err = st.freeze_end(m, &lay, &hist, o, e_scale, t, &y, hs, &w.ifaces)?;
         }
         if o.method == Method::Dopri5 {
             if !(err <= 1.0) {
