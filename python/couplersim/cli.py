@@ -158,7 +158,7 @@ def _run(args: argparse.Namespace) -> int:
     import couplersim
 
     from .progress import ProgressBar
-    from .results import ReportFailed, check_target, write_results
+    from .results import ReportFailed, check_target, solver_warnings, write_results
 
     scenario = _load(args.scenario)
     options = dict(getattr(scenario, "options", None) or {})
@@ -203,6 +203,8 @@ def _run(args: argparse.Namespace) -> int:
         exceeded = [e["name"] for e in s.get("elements", []) if e.get("limit_exceeded")]
         if exceeded:
             print(f"elements beyond their capacity: {', '.join(exceeded)}")
+        for w in solver_warnings(s):
+            print(f"couplersim: warning: {w}", file=sys.stderr)
         print()
     if not (args.quiet or args.no_report):
         print(f"report: {path / 'report.html'}, {path / 'report.pdf'}")

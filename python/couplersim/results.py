@@ -279,6 +279,22 @@ def _run_warnings(summary: Mapping[str, Any]) -> list[str]:
                 f"element '{e['name']}' ({e['kind']}) exceeded its capacity: "
                 f"max deflection {e['max_deflection_m'] / _mm:.1f} mm{cap_txt}"
             )
+    return out + solver_warnings(summary)
+
+
+def solver_warnings(summary: Mapping[str, Any]) -> list[str]:
+    """The warnings on the accuracy of a run (the core's ``summary``): steps held by the
+    solver's stability, and an energy balance error above 0.1 %."""
+    out = []
+    st = summary.get("solver", {})
+    if st.get("stiff_from_s") is not None:
+        out.append(
+            f"the adaptive steps were held by the solver's stability from {st['stiff_from_s']:.4g} s on "
+            f"({st.get('stiff_steps')} of {st.get('steps')} steps; the force swung most at {st.get('stiff_at')}): "
+            "a stiff chain, such as a damper against a stiff spring. There the steps are shorter than "
+            "rtol asks for, and the error control's estimate is poor: at rtol 1e-3 the energies can be "
+            "off by several times rtol (docs/known-issues.md, item 1)"
+        )
     be = summary.get("balance_error")
     if be is not None and math.isfinite(be) and abs(be) > 1e-3:
         out.append(f"energy balance error {100 * be:.3g} % of the initial energy (above 0.1 %)")
@@ -311,6 +327,11 @@ def build_summary(
         # buffer turns located inside a step that did not end it (the law does not see them)
         "free_turns": stats.get("free_turns"),
     }
+    if method != "rk4":
+        # Dormand–Prince's stiffness test: steps held by the method's stability
+        solver["stiff_steps"] = stats.get("stiff_steps", 0)
+        solver["stiff_from_s"] = _float(stats.get("stiff_from_s"))
+        solver["stiff_at"] = stats.get("stiff_at")
     if method == "rk4":
         solver["dt_s"] = _float(stats.get("dt_s", result.options.get("dt")))
     else:

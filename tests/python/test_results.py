@@ -132,6 +132,29 @@ def test_limit_exceeded_becomes_a_warning() -> None:
         assert "exceeded its capacity" in msg and f"capacity {el['capacity_mm']:.1f} mm" in msg
 
 
+def damper_against(k: float) -> cs.TrainModel:
+    """80 t at 1.5 m/s into the wall through a hydraulic buffer (50 kN + 200 kN·s/m) in series
+    with a spring of stiffness ``k``: against 2e9 N/m it relaxes in c/k = 0.1 ms."""
+    f = [[50e3, 50e3], [250e3, 250e3], [450e3, 450e3]]
+    hyd = cs.HydraulicBuffer(stroke=[0.0, 0.5], velocity=[0.0, 1.0, 2.0], force=f, return_damping=1e5,
+                             extrapolation="linear", name="hyd")
+    return cs.TrainModel(
+        cars=[cs.Car("m", 80 * u.tonne, velocity=1.5)],
+        interfaces=[cs.Interface("m-wall", "m", cs.WALL, cs.Series(hyd, cs.LinearSpring(k, name="spring")))],
+        name="damper",
+    )
+
+
+def test_steps_held_by_stability_become_a_warning() -> None:
+    s = R.build_summary(cs.simulate(damper_against(2e9), rtol=1e-3, atol=1e-6, t_end=0.3))
+    sv = s["solver"]
+    assert sv["stiff_from_s"] < 0.05 and sv["stiff_steps"] > sv["steps"] / 3 and sv["stiff_at"] == "interface 'm-wall'"
+    (w,) = [w for w in s["warnings"] if "held by the solver's stability" in w]
+    assert f"from {sv['stiff_from_s']:.4g} s on" in w and "the force swung most at interface 'm-wall'" in w
+    soft = R.build_summary(cs.simulate(damper_against(1e7), rtol=1e-3, atol=1e-6, t_end=0.3))
+    assert (soft["solver"]["stiff_steps"], soft["solver"]["stiff_from_s"], soft["warnings"]) == (0, None, [])
+
+
 def test_json_safe_floats() -> None:
     assert R._float(float("nan")) is None and R._float(float("inf")) is None and R._float(None) is None
     assert R._float(1.5) == 1.5

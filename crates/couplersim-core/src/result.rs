@@ -27,6 +27,17 @@ pub struct SolverStats {
     /// them ([`crate::element::Element::free_turn`])
     #[serde(default)]
     pub free_turns: u64,
+    /// Dormand–Prince: accepted steps on the boundary of its stability region (the stiffness
+    /// test of the DOPRI5 code: h·|λ| above 3.25), where the steps are held by stability
+    /// rather than chosen by the error control, whose estimate is then poor
+    #[serde(default)]
+    pub stiff_steps: u64,
+    /// where the test first found the run stiff (15 such steps with fewer than 6 others
+    /// between them): the step's start, s, and the interface whose force swung most there
+    #[serde(default)]
+    pub stiff_from_s: Option<f64>,
+    #[serde(default)]
+    pub stiff_at: Option<String>,
     pub rhs_evaluations: u64,
     pub wall_time_s: f64,
     pub dt_s: Option<f64>,

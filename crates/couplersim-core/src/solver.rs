@@ -194,6 +194,9 @@ struct Stepper {
     f_frozen: Vec<f64>,
     /// whether `f_frozen` is that of the last step (else the interpolant uses `f_new`)
     frozen_end: bool,
+    /// the argument of the last Dormand–Prince step's sixth stage (at its end, as the FSAL
+    /// stage), for [`Stepper::stiffness`]
+    y6: Vec<f64>,
 }
 
 impl Stepper {
@@ -234,6 +237,10 @@ impl Stepper {
                     for (a, k) in A[s][..s].iter().zip(&self.k) {
                         acc.iter_mut().zip(k).for_each(|(x, kj)| *x += a * kj);
                     }
+                    if s == 6 {
+                        // keep the sixth stage's argument (ytmp is overwritten next)
+                        std::mem::swap(&mut self.ytmp, &mut self.y6);
+                    }
                     axpy(&mut self.ytmp, y, h, acc);
                     if s < 6 {
                         let (_, rest) = self.k.split_at_mut(s);
@@ -248,6 +255,25 @@ impl Stepper {
                 Ok(self.error_norm(lay, o, e_scale, y, h, false))
             }
         }
+    }
+
+    /// Stiffness test of the last Dormand–Prince step of size h (Hairer, Nørsett and Wanner,
+    /// Solving ODEs I, sec. IV.2; the DOPRI5 code's): h·‖f(y7) − f(y6)‖ / ‖y7 − y6‖ over the
+    /// motion's states (displacements, speeds, strokes; not the works, which feed nothing
+    /// back), of the sixth and seventh stages, which lie at the same time. An estimate of
+    /// h·|λ| for the system's dominant eigenvalue: above [`STIFF_H_LAMBDA`] the step lies on
+    /// the boundary of the method's stability region. With the interface whose force differs
+    /// most between the two stages (where the stiff mode swings).
+    fn stiffness(&self, lay: &Layout, h: f64) -> (f64, usize) {
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..lay.w_rate {
+            let (dk, dy) = (self.f_new[i] - self.k[5][i], self.y_new[i] - self.y6[i]);
+            num += dk * dk;
+            den += dy * dy;
+        }
+        let swing = |i: &usize| (self.end.iface_force[*i] - self.stage.iface_force[*i]).abs();
+        let at = (0..self.end.iface_force.len()).max_by(|a, b| swing(a).total_cmp(&swing(b))).unwrap_or(0);
+        (if den > 0.0 { h * (num / den).sqrt() } else { 0.0 }, at)
     }
 
     /// Scaled error norm of the last Dormand–Prince step of size h from y, with the end
@@ -410,6 +436,14 @@ fn predict_switch(m: &Model, hist: &History, w: &Watch, lo: &BracketEnd, hi: &Br
     }
     first.is_finite().then_some(lo.at + first * (hi.at - lo.at))
 }
+
+/// Stiffness test of [`Stepper::stiffness`]: the estimate of h·|λ| above which a step lies on
+/// the boundary of Dormand–Prince's stability region (which crosses the negative real axis
+/// at about −3.3), and how many such accepted steps, with fewer than [`STIFF_RESET`] others
+/// between them, make the run stiff there (the DOPRI5 code's figures).
+const STIFF_H_LAMBDA: f64 = 3.25;
+const STIFF_STEPS: u32 = 15;
+const STIFF_RESET: u32 = 6;
 
 /// Width of the final bracket around two predictions that agree, as a fraction of the
 /// location width: a tight bracket costs no more probes and puts the step's end at a steady
@@ -825,7 +859,10 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         freeze: false,
         f_frozen: vec![0.0; n],
         frozen_end: false,
+        y6: vec![0.0; n],
     };
+    // the stiffness test's run of stiff steps and of other steps since the last stiff one
+    let (mut stiff_run, mut calm_run) = (0u32, 0u32);
     // RK4 takes a step again up to a switch (see `from_interpolant`): frozen stages would not
     // serve it
     let freeze = o.locate_events && o.method == Method::Dopri5;
@@ -895,6 +932,9 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         // accurate up to the switch) and no car changed its friction regime
         let from_interpolant = st.freeze
             && switch.as_ref().is_some_and(|w| w.cars.is_empty() && w.leaves.iter().all(|&l| Element::can_freeze(&hist.prep[l])));
+        // the stiffness test, on steps whose stages all followed the laws of their start and
+        // of their end (no switch)
+        let stiffness = (o.method == Method::Dopri5 && switch.is_none()).then(|| st.stiffness(&lay, hs));
         if let Some(w) = switch.as_ref().filter(|_| from_interpolant) {
             err = st.freeze_end(m, &lay, &hist, o, e_scale, t, &y, hs, &w.ifaces)?;
         }
@@ -910,6 +950,24 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
                 continue;
             }
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+            match stiffness {
+                Some((h_lambda, at)) if h_lambda > STIFF_H_LAMBDA => {
+                    stats.stiff_steps += 1;
+                    calm_run = 0;
+                    stiff_run += 1;
+                    if stiff_run == STIFF_STEPS && stats.stiff_from_s.is_none() {
+                        stats.stiff_from_s = Some(t);
+                        stats.stiff_at = m.interfaces.get(at).map(|i| format!("interface '{}'", i.name));
+                    }
+                }
+                Some(_) => {
+                    calm_run += 1;
+                    if calm_run == STIFF_RESET {
+                        stiff_run = 0;
+                    }
+                }
+                None => {}
+            }
         }
         let mut located = false;
         // whether the step's end came from its interpolant, and the step that was

@@ -411,6 +411,25 @@ fn a_hydraulic_buffer_behind_a_stiff_spring_keeps_its_work_at_loose_tolerance() 
     }
 }
 
+/// The stiffness test: a damper against a stiff spring relaxes with a time constant of
+/// c/k = 0.1 ms, and the steps sit on the boundary of Dormand–Prince's stability region
+/// (about 0.3 ms) at any tolerance (known issue 1); against a soft spring (20 ms) they do not.
+#[test]
+fn the_stiffness_test_finds_a_damper_against_a_stiff_spring() {
+    let chain = |k: f64| into_wall(80_000.0, 1.5, NodeSpec::Series(vec![el("hyd", hydraulic_linear(50e3, 2e5)), el("spring", ElementKind::LinearSpring { k })]));
+    for rtol in [1e-3, 1e-6] {
+        let stats = run(&chain(2e9), &dopri(rtol, 1.0)).unwrap().stats;
+        let from = stats.stiff_from_s.expect("found stiff");
+        assert!(from < 0.05, "rtol {rtol}: stiff from {from} s");
+        assert_eq!(stats.stiff_at.as_deref(), Some("interface 'wall'"));
+        assert!(stats.stiff_steps > stats.steps / 3, "rtol {rtol}: {} stiff steps of {}", stats.stiff_steps, stats.steps);
+        let soft = run(&chain(1e7), &dopri(rtol, 1.0)).unwrap().stats;
+        assert_eq!((soft.stiff_steps, soft.stiff_from_s), (0, None), "rtol {rtol}: soft spring");
+    }
+    // RK4 takes no such test
+    assert_eq!(run(&chain(2e9), &rk4(1e-5, 0.1)).unwrap().stats.stiff_from_s, None);
+}
+
 /// A soft rubber leaving its stiff solid block behind a gap: the commit at its switch,
 /// taken from the step's interpolant, kept an interface work 3.1 J off the elements' works
 /// (balance error 1.5e-4, against 3e-7 with a spring instead of the gap) while the works'
