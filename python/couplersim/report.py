@@ -198,9 +198,9 @@ def solver_table(summary: dict[str, Any]) -> Table:
     if st.get("method") == "rk4":
         rows.append(["step dt, ms", None if st.get("dt_s") is None else 1e3 * st["dt_s"]])
     else:
-        rows += [["rtol", st.get("rtol")], ["atol", st.get("atol")], ["steps held by stability", st.get("stiff_steps")]]
+        rows += [["rtol", st.get("rtol")], ["atol", st.get("atol")], ["steps at the stability limit", st.get("stiff_steps")]]
         if st.get("stiff_from_s") is not None:
-            rows.append(["stiff from, s", st["stiff_from_s"]])
+            rows += [["stiff from, s", st["stiff_from_s"]], ["stiff at", st.get("stiff_at")]]
     rows += [
         ["output interval, ms", None if st.get("output_dt_s") is None else 1e3 * st["output_dt_s"]],
         ["output samples", summary.get("samples")],

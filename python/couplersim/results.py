@@ -283,22 +283,24 @@ def _run_warnings(summary: Mapping[str, Any]) -> list[str]:
 
 
 def solver_warnings(summary: Mapping[str, Any]) -> list[str]:
-    """The warnings on the accuracy of a run (the core's ``summary``): steps held by the
-    solver's stability, and an energy balance error above 0.1 %."""
-    out = []
+    """The warnings on the accuracy of a run (the core's ``summary``): an energy balance error
+    above the 1e-4 target where the adaptive steps were held by the solver's stability (whose
+    error estimate is then poor), else one above 0.1 %."""
     st = summary.get("solver", {})
-    if st.get("stiff_from_s") is not None:
-        out.append(
-            f"the adaptive steps were held by the solver's stability from {st['stiff_from_s']:.4g} s on "
-            f"({st.get('stiff_steps')} of {st.get('steps')} steps; the force swung most at {st.get('stiff_at')}): "
-            "a stiff chain, such as a damper against a stiff spring. There the steps are shorter than "
-            "rtol asks for, and the error control's estimate is poor: at rtol 1e-3 the energies can be "
-            "off by several times rtol (docs/known-issues.md, item 1)"
-        )
     be = summary.get("balance_error")
-    if be is not None and math.isfinite(be) and abs(be) > 1e-3:
-        out.append(f"energy balance error {100 * be:.3g} % of the initial energy (above 0.1 %)")
-    return out
+    if be is None or not math.isfinite(be):
+        return []
+    if st.get("stiff_from_s") is not None and abs(be) > 1e-4:
+        return [
+            f"energy balance error {100 * be:.3g} % of the initial energy, above the 0.01 % target, with "
+            f"the adaptive steps held by the solver's stability from {st['stiff_from_s']:.4g} s on "
+            f"({st.get('stiff_steps')} of {st.get('steps')} steps; the force swung most at {st.get('stiff_at')}): "
+            "a stiff chain, such as a damper against a stiff spring, where the error control's estimate "
+            "is poor. A smaller rtol brings the balance back (docs/known-issues.md, item 1)"
+        ]
+    if abs(be) > 1e-3:
+        return [f"energy balance error {100 * be:.3g} % of the initial energy (above 0.1 %)"]
+    return []
 
 
 def build_summary(

@@ -145,13 +145,19 @@ def damper_against(k: float) -> cs.TrainModel:
     )
 
 
-def test_steps_held_by_stability_become_a_warning() -> None:
-    s = R.build_summary(cs.simulate(damper_against(2e9), rtol=1e-3, atol=1e-6, t_end=0.3))
+def test_a_balance_error_where_steps_were_held_by_stability_becomes_a_warning() -> None:
+    # known issue 1: balance 3.2e-4 at rtol 1e-3, above the 1e-4 target
+    s = R.build_summary(cs.simulate(damper_against(2e9), rtol=1e-3, atol=1e-6, t_end=1.0))
     sv = s["solver"]
     assert sv["stiff_from_s"] < 0.05 and sv["stiff_steps"] > sv["steps"] / 3 and sv["stiff_at"] == "interface 'm-wall'"
-    (w,) = [w for w in s["warnings"] if "held by the solver's stability" in w]
-    assert f"from {sv['stiff_from_s']:.4g} s on" in w and "the force swung most at interface 'm-wall'" in w
-    soft = R.build_summary(cs.simulate(damper_against(1e7), rtol=1e-3, atol=1e-6, t_end=0.3))
+    assert 1e-4 < abs(s["energy_kJ"]["balance_error_percent"] / 100) < 1e-3
+    (w,) = s["warnings"]
+    assert "above the 0.01 % target" in w and f"from {sv['stiff_from_s']:.4g} s on" in w
+    assert "the force swung most at interface 'm-wall'" in w
+    # stiff at rtol 1e-6 too, but the balance holds (1.6e-8): no warning
+    tight = R.build_summary(cs.simulate(damper_against(2e9), rtol=1e-6, atol=1e-9, t_end=1.0))
+    assert tight["solver"]["stiff_from_s"] is not None and tight["warnings"] == []
+    soft = R.build_summary(cs.simulate(damper_against(1e7), rtol=1e-3, atol=1e-6, t_end=1.0))
     assert (soft["solver"]["stiff_steps"], soft["solver"]["stiff_from_s"], soft["warnings"]) == (0, None, [])
 
 

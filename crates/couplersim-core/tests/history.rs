@@ -428,6 +428,11 @@ fn the_stiffness_test_finds_a_damper_against_a_stiff_spring() {
     }
     // RK4 takes no such test
     assert_eq!(run(&chain(2e9), &rk4(1e-5, 0.1)).unwrap().stats.stiff_from_s, None);
+    // a car behind pushing through a soft spring: the stiff interface is still the one named
+    let mut two = chain(2e9);
+    two.cars.insert(0, car("a", 40_000.0, 1.5));
+    two.interfaces.insert(0, iface("a-m", "a", "m", el("soft", ElementKind::LinearSpring { k: 2e7 })));
+    assert_eq!(run(&two, &dopri(1e-3, 1.0)).unwrap().stats.stiff_at.as_deref(), Some("interface 'wall'"));
 }
 
 /// A soft rubber leaving its stiff solid block behind a gap: the commit at its switch,
