@@ -308,7 +308,7 @@ fn a_bolt_beside_a_falling_tube_breaks_at_its_shear_force() {
             let s = r.summary();
             // (its last state before the fracture, within the location of the switch: 26 N for 1.5 MN)
             assert!(rel(s.elements[2].peak_force_n, fs) < 1e-4, "F_s {fs}: the bolt's peak {}", s.elements[2].peak_force_n);
-            assert!(s.max_abs_balance_error < 1e-5, "balance {}", s.max_abs_balance_error);
+            assert!(s.max_abs_balance_error < 1e-5, "F_s {fs}, {:?} rtol {}: balance {}", opts.method, opts.rtol, s.max_abs_balance_error);
         }
     }
 }
