@@ -49,7 +49,9 @@ impl fmt::Display for SimError {
             SimError::NoConvergence { time_s, location } => write!(
                 f,
                 "run stopped at t = {time_s:.6} s: the force equilibrium of {location} did not \
-                 converge (check that its curves are increasing)"
+                 converge (check that its curves are increasing, and that no hydraulic buffer there \
+                 with extrapolation 'clamp' is pushed beyond the largest force of its map, which \
+                 it cannot reach)"
             ),
             SimError::Cancelled { time_s } => write!(f, "run cancelled at t = {time_s:.6} s"),
             SimError::Internal { reason } => write!(f, "internal error: {reason} (please report this with the model file)"),
