@@ -72,13 +72,21 @@ struct FallingYield<'e> {
 }
 
 /// How [`Eval::softening_force`] solved a series: the member whose law falls (index in the
-/// series), the others' states at the chain's yield (leaves; none in a stage), the members'
+/// series), the others' states at the chain's yield ([`Bases`]; none in a stage), the members'
 /// compliance summed, and whether the falling member is on a flat piece (infinite compliance).
 struct Softened {
     member: usize,
-    bases: Vec<Option<(LeafState, Prepared)>>,
+    bases: Bases,
     compliance: f64,
     flat: bool,
+}
+
+/// The states at a chain's yield from which the other members of a series go on
+/// ([`Eval::softening_force`]): of each single element, and in a history of their own, of the
+/// elements of the parallel groups (None: no group, or in a stage).
+struct Bases {
+    leaves: Vec<Option<(LeafState, Prepared)>>,
+    groups: Option<Box<History>>,
 }
 
 /// A series node of single static elements that all have frozen laws, straight lines but
@@ -724,7 +732,7 @@ impl<'a> Eval<'a> {
         // states at the yield, not from those committed below it (a rubber then unloads from
         // the yield on its neutral line instead of sliding back down its loading curve). In a
         // stage they keep their frozen laws (the end of the step sees their turn: a switch)
-        let bases: Vec<Option<(LeafState, Prepared)>> = statics
+        let leaves: Vec<Option<(LeafState, Prepared)>> = statics
             .iter()
             .enumerate()
             .map(|(j, &k)| match m.nodes[k] {
@@ -736,6 +744,24 @@ impl<'a> Eval<'a> {
                 _ => None,
             })
             .collect();
+        // (a group's elements share its deflection: a tube in it that flowed up to the yield
+        // unloads from there, not back down its flow law from the state committed below it)
+        let is_group = |j: usize| j != i && matches!(m.nodes[statics[j]], Node::Parallel(_));
+        let groups = (!self.frozen && (0..statics.len()).any(is_group)).then(|| {
+            let mut at_yield = Box::new(h.clone());
+            for j in (0..statics.len()).filter(|&j| is_group(j)) {
+                let Node::Parallel(children) = &m.nodes[statics[j]] else { continue };
+                for &c in children.iter() {
+                    if let Node::Leaf(l) = m.nodes[c] {
+                        let at = m.leaves[l].element.trial_with(&h.leaves[l], dc[j].0, 0.0, true);
+                        at_yield.prep[l] = prepare(m, l, &at, h.kink_min_change, h.frozen_slack);
+                        at_yield.leaves[l] = at;
+                    }
+                }
+            }
+            at_yield
+        });
+        let bases = Bases { leaves, groups };
         // march from the yield to the first deflection of the member at which the chain's
         // reaches the target: Newton steps from below where the chain's deflection rises (on a
         // concave stretch they stay below the root; past a convex one they bracket it), up to
@@ -802,7 +828,7 @@ impl<'a> Eval<'a> {
         let mut csum = 0.0;
         for (j, &k) in statics.iter().enumerate() {
             if j != i {
-                dc[j] = self.other_deflection(k, bases[j].as_ref(), f)?;
+                dc[j] = self.other_deflection(k, &bases, j, f)?;
                 csum += dc[j].1;
             }
         }
@@ -823,10 +849,13 @@ impl<'a> Eval<'a> {
         for (j, &k) in statics.iter().enumerate() {
             let (d, c) = dc[j];
             let share = if sf.flat { (j == sf.member) as u8 as f64 } else { c / sf.compliance };
-            match (&sf.bases[j], &self.m.nodes[k]) {
-                (Some((at, prep)), &Node::Leaf(l)) => {
+            match (&sf.bases.leaves[j], &self.m.nodes[k], &sf.bases.groups) {
+                (Some((at, prep)), &Node::Leaf(l), _) => {
                     self.m.leaves[l].element.trial_prepared(at, prep, d, rate * share, self.with_work, &mut self.out.leaves[l]);
                     self.out.node_force[k] = f;
+                }
+                (_, Node::Parallel(_), Some(at_yield)) => {
+                    self.with_history(at_yield, |e| e.force(k, d, rate * share))?;
                 }
                 _ => {
                     self.force_fast(k, d, rate * share)?;
@@ -837,12 +866,33 @@ impl<'a> Eval<'a> {
     }
 
     /// Deflection and compliance of static member `k` of a series at force `f`: from its
-    /// state at a yield of the chain where `base` holds it ([`Eval::softening_force`]).
-    fn other_deflection(&mut self, k: usize, base: Option<&(LeafState, Prepared)>, f: f64) -> Result<(f64, f64)> {
-        match (base, &self.m.nodes[k]) {
-            (Some((at, prep)), &Node::Leaf(l)) => Ok(self.m.leaves[l].element.deflection_prepared(at, prep, f)),
+    /// state at a yield of the chain where `bases` hold it ([`Eval::softening_force`]).
+    fn other_deflection(&mut self, k: usize, bases: &Bases, j: usize, f: f64) -> Result<(f64, f64)> {
+        match (&bases.leaves[j], &self.m.nodes[k], &bases.groups) {
+            (Some((at, prep)), &Node::Leaf(l), _) => Ok(self.m.leaves[l].element.deflection_prepared(at, prep, f)),
+            (_, Node::Parallel(_), Some(at_yield)) => self.with_history(at_yield, |e| e.deflection(k, f)),
             _ => self.deflection_fast(k, f),
         }
+    }
+
+    /// `f` of an evaluation on history `h` instead of the committed one (the members of a
+    /// group from their states at a chain's yield, [`Bases`]).
+    fn with_history<R>(&mut self, h: &History, f: impl FnOnce(&mut Eval<'_>) -> R) -> R {
+        let mut e = Eval {
+            m: self.m,
+            h,
+            s: self.s,
+            ds: &mut *self.ds,
+            dw: &mut *self.dw,
+            out: &mut *self.out,
+            t: self.t,
+            iface: self.iface,
+            with_work: self.with_work,
+            states: self.states,
+            frozen: self.frozen,
+            marking: self.marking,
+        };
+        f(&mut e)
     }
 
     /// For [`Eval::softening_force`]: static member `k` of a series (an element, or a parallel
@@ -966,7 +1016,7 @@ impl<'a> Eval<'a> {
 
     /// For [`Eval::softening_force`]: the deflection of member `i` in `bracket` at which the
     /// chain's deflection is `target`.
-    fn softening_root(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, target: f64, bracket: (f64, f64), tol_r: f64) -> Result<f64> {
+    fn softening_root(&mut self, statics: &[usize], bases: &Bases, i: usize, target: f64, bracket: (f64, f64), tol_r: f64) -> Result<f64> {
         let (lo, hi) = bracket;
         let mut err = None;
         let root = solve_increasing(
@@ -995,12 +1045,12 @@ impl<'a> Eval<'a> {
     /// For [`Eval::softening_force`]: where member `i` of a series is at deflection `x`, the
     /// chain's deflection less `target`, its slope in x, and the member's force and the slope
     /// of its law there.
-    fn softening_residual(&mut self, statics: &[usize], bases: &[Option<(LeafState, Prepared)>], i: usize, x: f64, target: f64) -> Result<(f64, f64, f64, f64)> {
+    fn softening_residual(&mut self, statics: &[usize], bases: &Bases, i: usize, x: f64, target: f64) -> Result<(f64, f64, f64, f64)> {
         let (f, df) = self.member_law(statics[i], x)?;
         let (mut d, mut cc) = (x, 0.0);
         for (j, &k) in statics.iter().enumerate() {
             if j != i {
-                let (dk, ck) = self.other_deflection(k, bases[j].as_ref(), f)?;
+                let (dk, ck) = self.other_deflection(k, bases, j, f)?;
                 d += dk;
                 cc += ck;
             }

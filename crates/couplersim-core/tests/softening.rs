@@ -367,3 +367,29 @@ fn a_falling_body_in_a_stage_follows_its_piece_of_curve_past_the_next_knot() {
     // the body went past its second peak
     assert!(reference.summary().elements[0].max_deflection_m > 0.05, "{}", reference.summary().elements[0].max_deflection_m);
 }
+
+/// A tube that triggers at 1.9 MN above its plateau, which falls from 1.7 to 1.4 MN, in series
+/// with a group of a tube flowing on a rising plateau (0.5 to 0.7 MN) and a spring: when the
+/// first tube yields, the group unloads elastically from its state there. Found by a randomised
+/// search: its members went on from their states committed below the yield, so dopri5's long
+/// steps let the group's tube slide back down its flow law; the first tube's work came out
+/// 580 J above RK4's (5.4e-4 of E0), the group 5.6 mm short. Now all runs agree within 3 J.
+#[test]
+fn a_group_behind_a_falling_member_unloads_from_its_state_at_the_yield() {
+    let a = el("a", ElementKind::DeformationTube { k: 2e9, trigger_force: 1.9e6, plateau_stroke: vec![0.0, 0.4], plateau_force: vec![1.7e6, 1.4e6] });
+    let b = el("b", ElementKind::DeformationTube { k: 5e8, trigger_force: 5e5, plateau_stroke: vec![0.0, 0.25], plateau_force: vec![5e5, 7e5] });
+    let spec = into_wall(60e3, 6.0, NodeSpec::Series(vec![a, NodeSpec::Parallel(vec![b, spring(3e7)])]));
+    let works = |o: &Options| {
+        let r = run(&spec, o).unwrap();
+        let s = r.summary();
+        assert!(s.max_abs_balance_error < 2e-6, "{:?} rtol {}: balance {:e}", o.method, o.rtol, s.max_abs_balance_error);
+        [s.elements[0].work_j, s.elements[1].work_j, s.elements[2].work_j]
+    };
+    let fine = works(&rk4(5e-6, 0.3));
+    for o in [rk4(1e-5, 0.3), dopri(1e-6, 0.3), dopri(1e-3, 0.3)] {
+        let w = works(&o);
+        for (k, (x, y)) in w.iter().zip(&fine).enumerate() {
+            assert!((x - y).abs() < 5.0, "{:?} rtol {}: member {k}'s work {x} J against RK4's {y} J", o.method, o.rtol);
+        }
+    }
+}
