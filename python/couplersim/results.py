@@ -329,14 +329,13 @@ def build_summary(
         # buffer turns located inside a step that did not end it (the law does not see them)
         "free_turns": stats.get("free_turns"),
     }
-    if method != "rk4":
+    if method == "rk4":
+        solver["dt_s"] = _float(stats.get("dt_s", result.options.get("dt")))
+    else:
         # Dormand–Prince's stiffness test: steps held by the method's stability
         solver["stiff_steps"] = stats.get("stiff_steps", 0)
         solver["stiff_from_s"] = _float(stats.get("stiff_from_s"))
         solver["stiff_at"] = stats.get("stiff_at")
-    if method == "rk4":
-        solver["dt_s"] = _float(stats.get("dt_s", result.options.get("dt")))
-    else:
         solver["rtol"] = _float(stats.get("rtol", result.options.get("rtol")))
         solver["atol"] = _float(stats.get("atol", result.options.get("atol")))
     out_dt = result.options.get("output_dt")
