@@ -262,18 +262,26 @@ impl Stepper {
     /// motion's states (displacements, speeds, strokes; not the works, which feed nothing
     /// back), of the sixth and seventh stages, which lie at the same time. An estimate of
     /// h·|λ| for the system's dominant eigenvalue: above [`STIFF_H_LAMBDA`] the step lies on
-    /// the boundary of the method's stability region. With the interface whose force differs
-    /// most between the two stages (where the stiff mode swings).
-    fn stiffness(&self, lay: &Layout, h: f64) -> (f64, usize) {
+    /// the boundary of the method's stability region.
+    fn stiffness(&self, lay: &Layout, h: f64) -> f64 {
         let (mut num, mut den) = (0.0, 0.0);
         for i in 0..lay.w_rate {
             let (dk, dy) = (self.f_new[i] - self.k[5][i], self.y_new[i] - self.y6[i]);
             num += dk * dk;
             den += dy * dy;
         }
+        if den > 0.0 {
+            h * (num / den).sqrt()
+        } else {
+            0.0
+        }
+    }
+
+    /// The interface whose force differs most between the last step's sixth and seventh
+    /// stages: where the stiff mode of [`Stepper::stiffness`] swings.
+    fn stiffest_interface(&self) -> usize {
         let swing = |i: &usize| (self.end.iface_force[*i] - self.stage.iface_force[*i]).abs();
-        let at = (0..self.end.iface_force.len()).max_by(|a, b| swing(a).total_cmp(&swing(b))).unwrap_or(0);
-        (if den > 0.0 { h * (num / den).sqrt() } else { 0.0 }, at)
+        (0..self.end.iface_force.len()).max_by(|a, b| swing(a).total_cmp(&swing(b))).unwrap_or(0)
     }
 
     /// Scaled error norm of the last Dormand–Prince step of size h from y, with the end
@@ -444,6 +452,31 @@ fn predict_switch(m: &Model, hist: &History, w: &Watch, lo: &BracketEnd, hi: &Br
 const STIFF_H_LAMBDA: f64 = 3.25;
 const STIFF_STEPS: u32 = 15;
 const STIFF_RESET: u32 = 6;
+
+/// The stiffness test's count over the accepted steps: the run of stiff steps, and of other
+/// steps since the last stiff one.
+#[derive(Default)]
+struct StiffRun {
+    stiff: u32,
+    calm: u32,
+}
+
+impl StiffRun {
+    /// Count a step of estimate `h_lambda`; whether the run has just become stiff here.
+    fn count(&mut self, h_lambda: f64) -> bool {
+        if h_lambda > STIFF_H_LAMBDA {
+            self.calm = 0;
+            self.stiff += 1;
+            self.stiff == STIFF_STEPS
+        } else {
+            self.calm += 1;
+            if self.calm == STIFF_RESET {
+                self.stiff = 0;
+            }
+            false
+        }
+    }
+}
 
 /// Width of the final bracket around two predictions that agree, as a fraction of the
 /// location width: a tight bracket costs no more probes and puts the step's end at a steady
@@ -861,8 +894,7 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         frozen_end: false,
         y6: vec![0.0; n],
     };
-    // the stiffness test's run of stiff steps and of other steps since the last stiff one
-    let (mut stiff_run, mut calm_run) = (0u32, 0u32);
+    let mut stiff_run = StiffRun::default();
     // RK4 takes a step again up to a switch (see `from_interpolant`): frozen stages would not
     // serve it
     let freeze = o.locate_events && o.method == Method::Dopri5;
@@ -932,9 +964,6 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
         // accurate up to the switch) and no car changed its friction regime
         let from_interpolant = st.freeze
             && switch.as_ref().is_some_and(|w| w.cars.is_empty() && w.leaves.iter().all(|&l| Element::can_freeze(&hist.prep[l])));
-        // the stiffness test, on steps whose stages all followed the laws of their start and
-        // of their end (no switch)
-        let stiffness = (o.method == Method::Dopri5 && switch.is_none()).then(|| st.stiffness(&lay, hs));
         if let Some(w) = switch.as_ref().filter(|_| from_interpolant) {
             err = st.freeze_end(m, &lay, &hist, o, e_scale, t, &y, hs, &w.ifaces)?;
         }
@@ -950,23 +979,15 @@ fn integrate(m: &Model, o: &Options, lay: &Layout, e0: f64, rec: &mut Recorder, 
                 continue;
             }
             h = hs * (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
-            match stiffness {
-                Some((h_lambda, at)) if h_lambda > STIFF_H_LAMBDA => {
-                    stats.stiff_steps += 1;
-                    calm_run = 0;
-                    stiff_run += 1;
-                    if stiff_run == STIFF_STEPS && stats.stiff_from_s.is_none() {
-                        stats.stiff_from_s = Some(t);
-                        stats.stiff_at = m.interfaces.get(at).map(|i| format!("interface '{}'", i.name));
-                    }
+            // the stiffness test, on accepted steps whose stages all followed the laws of their
+            // start and of their end (no switch)
+            if switch.is_none() {
+                let h_lambda = st.stiffness(&lay, hs);
+                stats.stiff_steps += (h_lambda > STIFF_H_LAMBDA) as u64;
+                if stiff_run.count(h_lambda) && stats.stiff_from_s.is_none() {
+                    stats.stiff_from_s = Some(t);
+                    stats.stiff_at = m.interfaces.get(st.stiffest_interface()).map(|i| format!("interface '{}'", i.name));
                 }
-                Some(_) => {
-                    calm_run += 1;
-                    if calm_run == STIFF_RESET {
-                        stiff_run = 0;
-                    }
-                }
-                None => {}
             }
         }
         let mut located = false;
